@@ -42,6 +42,10 @@ def main():
     svr_arrays = SVRArrays.from_sklearn(scaler, svr, y_mean, y_scale)
     sk_svr = best_per_call(lambda: y_mean + y_scale * svr.predict(scaler.transform(sample[None])), 200)
     np_svr = best_per_call(lambda: svr_arrays.predict_one(sample), 2000)
+    check = X[::97]
+    forest_gap = np.max(np.abs([forest_arrays.predict_one(x)[0] for x in check] - forest.predict(check)))
+    svr_gap = np.max(np.abs([svr_arrays.predict_one(x) for x in check]
+                            - (y_mean + y_scale * svr.predict(scaler.transform(check)))))
 
     hybrid = WrenchEstimator(fit(recordings, description, 'hybrid'))
     grasp = recordings[0].joints[1500]
@@ -55,9 +59,11 @@ def main():
         f'| random forest, 40 trees, min leaf 5 (depth {forest_arrays.depth}) | {sk_forest * 1e6:,.0f} µs '
         f'| {np_forest * 1e6:.1f} µs | {sk_forest / np_forest:.0f}x | ≥ 30x |',
         f'| SVR, RBF, {len(svr_arrays.dual_coef)} support vectors | {sk_svr * 1e6:,.0f} µs '
-        f'| {np_svr * 1e6:.1f} µs | {sk_svr / np_svr:.0f}x | ≥ 30x |',
+        f'| {np_svr * 1e6:.1f} µs | {sk_svr / np_svr:.0f}x | ≥ 30x |', '',
+        f'Largest difference to scikit-learn over {len(check)} samples, one at a time: forest '
+        f'{forest_gap:.1e} N, SVR {svr_gap:.1e} N.',
         '', '| path | per sample | aim |', '|---|---|---|',
-        f'| hybrid in the node path (features + analytical + 3-axis forest + tare) | '
+        f'| hybrid in the node path (features + analytical + linear stage + 3-axis forest + tare) | '
         f'{per_hybrid * 1e6:.1f} µs | ≤ 100 µs |',
     ])
 

@@ -7,7 +7,9 @@ layout, the units and the library versions. Loading never unpickles anything
 format is a clear `ModelFileError`.
 
 `learned`: one regressor per wrench axis on the features. `hybrid`: the analytical
-estimate plus a learned correction, with the analytical estimate among the features.
+estimate plus a learned correction, with the analytical estimate among the features; the
+correction is a linear stage on the analytical block (its wrench, per-finger forces and
+history) plus a forest or SVR on every feature for what the linear stage leaves.
 """
 import hashlib
 import json
@@ -18,7 +20,7 @@ import numpy as np
 from .analytical import AnalyticalModel
 from .description import GripperDescription
 from .features import FeatureSpec, FeatureStream, batch
-from .regressors import REGRESSORS, ForestArrays, SVRArrays
+from .regressors import REGRESSORS, ForestArrays, LinearArrays, SVRArrays
 
 FORMAT = 'phri_gripper.model/1'
 LEARNED_METHODS = ('learned', 'hybrid')
@@ -42,12 +44,13 @@ class LearnedModel:
     """A trained estimator: features -> per-axis regressors (+ the analytical estimate)."""
 
     def __init__(self, method: str, spec: FeatureSpec, regressors, description: GripperDescription,
-                 header: dict | None = None):
+                 header: dict | None = None, linear: LinearArrays | None = None):
         if method not in LEARNED_METHODS:
             raise ValueError(f'method must be one of {LEARNED_METHODS}, got {method!r}')
         self.method = method
         self.spec = spec
         self.regressors = regressors            # ForestArrays (3 outputs) or [SVRArrays] * 3
+        self.linear = linear                    # the hybrid's first stage, added to the regressors'
         self.description = description
         self.analytical = AnalyticalModel(description) if spec.analytical else None
         self.header = header or {}
@@ -56,13 +59,17 @@ class LearnedModel:
 
     def regress(self, features: np.ndarray) -> np.ndarray:
         if isinstance(self.regressors, ForestArrays):
-            return self.regressors.predict(features)
-        return np.stack([r.predict(features) for r in self.regressors], axis=-1)
+            out = self.regressors.predict(features)
+        else:
+            out = np.stack([r.predict(features) for r in self.regressors], axis=-1)
+        return out + self.linear.predict(features) if self.linear else out
 
     def regress_one(self, features: np.ndarray) -> np.ndarray:
         if isinstance(self.regressors, ForestArrays):
-            return self.regressors.predict_one(features)
-        return np.array([r.predict_one(features) for r in self.regressors])
+            out = self.regressors.predict_one(features)
+        else:
+            out = np.array([r.predict_one(features) for r in self.regressors])
+        return out + self.linear.predict_one(features) if self.linear else out
 
     def analytical_features(self, joints):
         return self.analytical.wrench_and_finger_forces(joints) if self.analytical else None
@@ -111,6 +118,7 @@ def save_model(path, model: LearnedModel, extra_header: dict | None = None):
         'units': UNITS,
         'regressor': (ForestArrays.KIND if isinstance(model.regressors, ForestArrays)
                       else SVRArrays.KIND),
+        'linear_stage': model.linear is not None,
         'libraries': {'numpy': np.__version__, 'scikit-learn': sklearn.__version__},
         **(extra_header or {}),
     }
@@ -120,6 +128,8 @@ def save_model(path, model: LearnedModel, extra_header: dict | None = None):
     else:
         for axis, regressor in zip(header['outputs'], model.regressors):
             arrays.update(regressor.to_arrays(f'svr_{axis}_'))
+    if model.linear is not None:
+        arrays.update(model.linear.to_arrays('linear_'))
     path = Path(path)
     with open(path, 'wb') as f:       # exactly this path: np.savez would append '.npz'
         np.savez_compressed(f, header=np.array(json.dumps(header)), **arrays)
@@ -158,6 +168,10 @@ def load_model(path, description: GripperDescription) -> LearnedModel:
             regressors = ForestArrays.from_arrays(arrays, 'forest_')
         else:
             regressors = [SVRArrays.from_arrays(arrays, f'svr_{axis}_') for axis in header['outputs']]
+        linear = LinearArrays.from_arrays(arrays, 'linear_') if header.get('linear_stage') else None
     except KeyError as exc:
         raise ModelFileError(f'{path}: incomplete model file, {exc} missing') from exc
-    return LearnedModel(header['method'], spec, regressors, description, header)
+    if linear is not None and (linear.columns.max(initial=-1) >= len(header['features'])
+                               or linear.coef.shape != (3, len(linear.columns))):
+        raise ModelFileError(f'{path}: its linear stage does not fit its feature layout')
+    return LearnedModel(header['method'], spec, regressors, description, header, linear)

@@ -1,9 +1,10 @@
 """Trained regressors as plain arrays, evaluated in numpy: no scikit-learn, no pickle.
 
 `ForestArrays` holds every tree of a random forest in flat node arrays; `SVRArrays` holds
-an RBF support-vector regressor with its input and target scaling. Both predict one sample
-or a batch with the numbers scikit-learn's `predict` gives for the same model (to 1e-9),
-without its per-call overhead.
+an RBF support-vector regressor with its input and target scaling; `LinearArrays` a ridge
+regression on standardised columns of the features (the hybrid's first stage). Each predicts
+one sample or a batch with the numbers scikit-learn's `predict` gives for the same model (to
+1e-9), without its per-call overhead.
 """
 from dataclasses import dataclass, field, fields
 
@@ -109,11 +110,18 @@ class SVRArrays:
     y_mean: float
     y_scale: float
     sv_norms: np.ndarray = field(init=False, repr=False, compare=False)
+    _raw_weights: np.ndarray = field(init=False, repr=False, compare=False)
+    _raw_offsets: np.ndarray = field(init=False, repr=False, compare=False)
 
     KIND = 'svr_rbf'
 
     def __post_init__(self):
         object.__setattr__(self, 'sv_norms', (self.support_vectors ** 2).sum(axis=1))
+        # One sample, raw inputs: −γ‖z − s‖² = W·x + c − γ‖z‖² with the scaling folded into
+        # W = 2γ s / σ and c = −γ‖s‖² − W·μ: one matrix-vector product on the hot path.
+        weights = 2.0 * self.gamma * self.support_vectors / self.x_scale
+        object.__setattr__(self, '_raw_weights', weights)
+        object.__setattr__(self, '_raw_offsets', -self.gamma * self.sv_norms - weights @ self.x_mean)
 
     @classmethod
     def from_sklearn(cls, scaler, svr, y_mean: float, y_scale: float) -> 'SVRArrays':
@@ -131,10 +139,11 @@ class SVRArrays:
         return out[0] if single else out
 
     def predict_one(self, x: np.ndarray) -> float:
-        z = (np.asarray(x, dtype=float) - self.x_mean) / self.x_scale
-        sq = (z @ z) + self.sv_norms - 2.0 * (self.support_vectors @ z)
-        k = np.exp(-self.gamma * np.maximum(sq, 0.0))
-        return float(self.y_mean + self.y_scale * (k @ self.dual_coef + self.intercept))
+        z = (x - self.x_mean) / self.x_scale
+        exponent = self._raw_weights @ x + self._raw_offsets
+        exponent -= self.gamma * (z @ z)
+        return float(self.y_mean + self.y_scale * (np.exp(exponent, out=exponent) @ self.dual_coef
+                                                   + self.intercept))
 
 
     def to_arrays(self, prefix: str) -> dict:
@@ -147,6 +156,41 @@ class SVRArrays:
                    get('support_vectors').astype(float), get('dual_coef').astype(float),
                    float(get('intercept')), float(get('gamma')), float(get('y_mean')),
                    float(get('y_scale')))
+
+
+@dataclass(frozen=True)
+class LinearArrays:
+    """Per output k: y_k = intercept_k + coef_k · (x[columns] − x_mean) / x_scale."""
+    columns: np.ndarray     # (n_in,) int, which features it reads
+    x_mean: np.ndarray      # (n_in,)
+    x_scale: np.ndarray     # (n_in,)
+    coef: np.ndarray        # (n_outputs, n_in)
+    intercept: np.ndarray   # (n_outputs,)
+
+    KIND = 'linear'
+
+    @classmethod
+    def from_sklearn(cls, columns, scaler, ridges) -> 'LinearArrays':
+        """One fitted linear model per output, on `scaler.transform(x[:, columns])`."""
+        return cls(np.asarray(columns, dtype=np.intp), scaler.mean_.copy(), scaler.scale_.copy(),
+                   np.stack([r.coef_ for r in ridges]), np.array([float(r.intercept_) for r in ridges]))
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """x (n, n_features) -> (n, n_outputs)."""
+        z = (np.asarray(x, dtype=float)[..., self.columns] - self.x_mean) / self.x_scale
+        return z @ self.coef.T + self.intercept
+
+    predict_one = predict
+
+    def to_arrays(self, prefix: str) -> dict:
+        return {f'{prefix}{f.name}': np.asarray(getattr(self, f.name)) for f in fields(self)}
+
+    @classmethod
+    def from_arrays(cls, arrays, prefix: str) -> 'LinearArrays':
+        get = lambda k: arrays[f'{prefix}{k}']  # noqa: E731
+        return cls(get('columns').astype(np.intp), get('x_mean').astype(float),
+                   get('x_scale').astype(float), get('coef').astype(float).reshape(len(get('intercept')), -1),
+                   get('intercept').astype(float))
 
 
 REGRESSORS = {ForestArrays.KIND: ForestArrays, SVRArrays.KIND: SVRArrays}

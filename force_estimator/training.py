@@ -1,7 +1,10 @@
 """Training and honest evaluation of the learned and hybrid estimators (scikit-learn).
 
 - `fit` trains one regressor per wrench axis on recordings that carry ground truth.
-  Random forest: the paper's 40 trees, minimum leaf 5, for `learned`; for the `hybrid`'s
+  The hybrid first fits a linear stage per axis: ridge regression of the analytical model's
+  error on the analytical block of the features (its wrench, per-finger forces and their
+  history), standardised, the penalty chosen by leave-one-recording-out within the training
+  recordings; the regressor then learns what that stage leaves. Random forest: the paper's 40 trees, minimum leaf 5, for `learned`; for the `hybrid`'s
   correction a forest with larger leaves and bounded depth, because it corrects an already
   good estimate from few recordings (see docs/learned.md). SVR: RBF kernel on standardised
   inputs and targets, C / γ / ε chosen by a cross-validated grid search grouped by recording,
@@ -21,10 +24,11 @@ from .analytical import AnalyticalModel
 from .description import GripperDescription
 from .features import FeatureSpec, batch
 from .learned import LearnedModel
-from .regressors import ForestArrays, SVRArrays
+from .regressors import ForestArrays, LinearArrays, SVRArrays
 
 FOREST = dict(n_estimators=40, min_samples_leaf=5)               # Ballesteros et al. 2020
 HYBRID_HISTORY = (0.5, 2.0)       # s: moving averages of the analytical wrench (features.py)
+HYBRID_RIDGE_ALPHAS = (1.0, 10.0, 100.0, 1e3, 1e4, 1e5)
 HYBRID_FOREST = dict(n_estimators=40, min_samples_leaf=500, max_depth=6, max_features=0.33)
 SVR_GRID = {'C': [1.0, 10.0, 100.0], 'gamma': ['scale', 0.03, 0.3], 'epsilon': [0.1]}
 SVR_SAMPLES = 2000
@@ -98,18 +102,33 @@ def fit(recordings: list[Recording], description: GripperDescription, method: st
     # The hybrid learns the analytical model's error; `learned` the wrench itself.
     Y = np.vstack([(r.truth - (an if spec.analytical else 0.0))[v] for r, (_, an, v) in zip(recordings, rows)])
     groups = np.concatenate([np.full(v.sum(), i) for i, (_, _, v) in enumerate(rows)])
+    linear, detail = None, {}
+    if method == 'hybrid':
+        linear, detail['linear_alpha'] = _fit_linear_stage(X, Y, groups, spec)
+        Y = Y - linear.predict(X)
     if regressor == 'forest':
         params = HYBRID_FOREST if method == 'hybrid' else FOREST
         forests = [RandomForestRegressor(**params, n_jobs=2, random_state=seed + k).fit(X, Y[:, k])
                    for k in range(3)]
         regressors = ForestArrays.from_sklearn(forests)
-        detail = {'forest': params}
+        detail['forest'] = params
     else:
-        regressors, chosen = _fit_svrs(X, Y, groups, seed)
-        detail = {'svr': chosen}
-    model = LearnedModel(method, spec, regressors, description)
+        regressors, detail['svr'] = _fit_svrs(X, Y, groups, seed)
+    model = LearnedModel(method, spec, regressors, description, linear=linear)
     model.training = {'recordings': [r.name for r in recordings], 'samples': int(len(X)), **detail}
     return model
+
+
+def _fit_linear_stage(X, Y, groups, spec: FeatureSpec):
+    from sklearn.linear_model import RidgeCV
+    from sklearn.model_selection import LeaveOneGroupOut
+    from sklearn.preprocessing import StandardScaler
+    columns = [j for j, name in enumerate(spec.names()) if name.startswith('analytical_')]
+    scaler = StandardScaler().fit(X[:, columns])
+    Z = scaler.transform(X[:, columns])
+    folds = list(LeaveOneGroupOut().split(Z, groups=groups)) if len(np.unique(groups)) >= 2 else None
+    ridges = [RidgeCV(alphas=HYBRID_RIDGE_ALPHAS, cv=folds).fit(Z, Y[:, k]) for k in range(Y.shape[1])]
+    return LinearArrays.from_sklearn(columns, scaler, ridges), [float(r.alpha_) for r in ridges]
 
 
 def _fit_svrs(X, Y, groups, seed):

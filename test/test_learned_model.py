@@ -41,6 +41,14 @@ def test_model_file_is_plain_arrays_with_a_json_header(hybrid_file):
     assert 'analytical_force_x_average_2s' in header['features']
     assert header['units']['torque_z'] == 'N·m' and 'scikit-learn' in header['libraries']
     assert header['training']['recordings'] == ['interY1', 'interT1']
+    assert header['linear_stage'] is True
+    linear_inputs = [header['features'][j] for j in data_columns(path)]
+    assert linear_inputs and all(name.startswith('analytical_') for name in linear_inputs)
+
+
+def data_columns(path):
+    with np.load(path, allow_pickle=False) as data:
+        return data['linear_columns'].tolist()
 
 
 def test_loaded_model_predicts_like_the_trained_one_offline_and_online(hybrid_file):
@@ -71,6 +79,15 @@ def test_a_model_for_another_gripper_or_layout_is_refused(hybrid_file, tmp_path)
     tampered = tmp_path / 'tampered.npz'
     np.savez(tampered, **arrays)
     with pytest.raises(ModelFileError, match='feature layout'):
+        load_model(tampered, FOUR)
+    arrays['header'] = np.array(json.dumps({**header, 'features': header['features'][::-1]}))
+    arrays['linear_columns'] = arrays['linear_columns'] + len(header['features'])
+    np.savez(tampered, **arrays)
+    with pytest.raises(ModelFileError, match='linear stage does not fit'):
+        load_model(tampered, FOUR)
+    del arrays['linear_coef']
+    np.savez(tampered, **arrays)
+    with pytest.raises(ModelFileError, match="incomplete model file, 'linear_coef'"):
         load_model(tampered, FOUR)
 
 

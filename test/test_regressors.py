@@ -4,7 +4,9 @@ from sklearn.ensemble import RandomForestRegressor
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVR
 
-from force_estimator.regressors import ForestArrays, SVRArrays
+from sklearn.linear_model import Ridge
+
+from force_estimator.regressors import ForestArrays, LinearArrays, SVRArrays
 
 RNG = np.random.default_rng(3)
 X = RNG.normal(size=(3000, 8))
@@ -35,4 +37,16 @@ def test_svr_arrays_predict_what_sklearn_predicts():
     np.testing.assert_allclose(arrays.predict(TEST), reference, rtol=0, atol=1e-9)
     np.testing.assert_allclose([arrays.predict_one(x) for x in TEST], reference, rtol=0, atol=1e-9)
     again = SVRArrays.from_arrays(arrays.to_arrays('s_'), 's_')
+    np.testing.assert_array_equal(again.predict(TEST), arrays.predict(TEST))
+
+
+def test_linear_arrays_predict_what_sklearn_predicts_on_their_columns():
+    columns = [1, 4, 6]
+    scaler = StandardScaler().fit(X[:, columns])
+    ridges = [Ridge(alpha=10.0).fit(scaler.transform(X[:, columns]), Y[:, k]) for k in range(3)]
+    arrays = LinearArrays.from_sklearn(columns, scaler, ridges)
+    reference = np.stack([r.predict(scaler.transform(TEST[:, columns])) for r in ridges], axis=1)
+    np.testing.assert_allclose(arrays.predict(TEST), reference, rtol=0, atol=1e-9)
+    np.testing.assert_allclose([arrays.predict_one(x) for x in TEST], reference, rtol=0, atol=1e-9)
+    again = LinearArrays.from_arrays(arrays.to_arrays('l_'), 'l_')
     np.testing.assert_array_equal(again.predict(TEST), arrays.predict(TEST))
