@@ -1,9 +1,10 @@
 """One-sample inference of the learned models: our numpy arrays against scikit-learn's
 `predict` on the same fitted model, in the same run; and the hybrid as the node runs it.
 
-Models are fitted here on the real recordings (forest: the paper's 40 trees, min leaf 5;
-SVR: RBF, C = 10, γ = 'scale' on 3000 samples — fixed, since this measures speed, not
-accuracy). Aims (issue 6): at least 30x faster than scikit-learn, at most 100 µs per
+Models are fitted here on the real recordings: the forest with the paper's 40 trees, min
+leaf 5; the SVR exactly as `phri train --regressor svr` fits force x (grid-searched on
+its evenly spaced samples). The SVR's one-sample cost is a matrix-vector product over its
+support vectors and their kernel's exp: bound by the model's size, not by call overhead. Aims (issue 6): at least 30x faster than scikit-learn, at most 100 µs per
 sample for the hybrid in the node's path.
 """
 import glob
@@ -16,7 +17,7 @@ from sklearn.svm import SVR
 from force_estimator.description import load_description
 from force_estimator.estimator import WrenchEstimator
 from force_estimator.regressors import ForestArrays, SVRArrays
-from force_estimator.training import FOREST, design, feature_spec, fit, load_recordings
+from force_estimator.training import FOREST, SVR_SAMPLES, design, feature_spec, fit, load_recordings
 
 from .common import best_per_call, write_results
 
@@ -35,11 +36,16 @@ def main():
     sk_forest = best_per_call(lambda: forest.predict(sample[None]), 50)
     np_forest = best_per_call(lambda: forest_arrays.predict_one(sample), 2000)
 
-    pick = np.linspace(0, len(X) - 1, 3000).astype(int)
+    # The SVR `phri train --method learned --regressor svr` ships for force x: its grid-searched
+    # C / γ / ε, refitted here on the same samples so scikit-learn's own object can be timed.
+    shipped = fit(recordings, description, 'learned', 'svr')
+    params = shipped.training['svr'][0]
+    pick = np.linspace(0, len(X) - 1, min(SVR_SAMPLES, len(X))).astype(int)
     scaler = StandardScaler().fit(X[pick])
     y_mean, y_scale = y[pick].mean(), y[pick].std()
-    svr = SVR(kernel='rbf', C=10.0).fit(scaler.transform(X[pick]), (y[pick] - y_mean) / y_scale)
+    svr = SVR(kernel='rbf', **params).fit(scaler.transform(X[pick]), (y[pick] - y_mean) / y_scale)
     svr_arrays = SVRArrays.from_sklearn(scaler, svr, y_mean, y_scale)
+    assert np.allclose(svr_arrays.predict(X[::97]), shipped.regressors[0].predict(X[::97]), rtol=0, atol=1e-9)
     sk_svr = best_per_call(lambda: y_mean + y_scale * svr.predict(scaler.transform(sample[None])), 200)
     np_svr = best_per_call(lambda: svr_arrays.predict_one(sample), 2000)
     check = X[::97]
@@ -58,7 +64,7 @@ def main():
         '| model | scikit-learn predict | numpy arrays | speed-up | aim |', '|---|---|---|---|---|',
         f'| random forest, 40 trees, min leaf 5 (depth {forest_arrays.depth}) | {sk_forest * 1e6:,.0f} µs '
         f'| {np_forest * 1e6:.1f} µs | {sk_forest / np_forest:.0f}x | ≥ 30x |',
-        f'| SVR, RBF, {len(svr_arrays.dual_coef)} support vectors | {sk_svr * 1e6:,.0f} µs '
+        f'| SVR, RBF, {len(svr_arrays.dual_coef)} support vectors ({params}) | {sk_svr * 1e6:,.0f} µs '
         f'| {np_svr * 1e6:.1f} µs | {sk_svr / np_svr:.0f}x | ≥ 30x |', '',
         f'Largest difference to scikit-learn over {len(check)} samples, one at a time: forest '
         f'{forest_gap:.1e} N, SVR {svr_gap:.1e} N.',
