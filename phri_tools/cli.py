@@ -16,7 +16,7 @@ from force_estimator.training import TrainingError
 from msg_conventions import names
 
 from .bagio import BagError
-from .metrics import UNITS, wrench_metrics
+from .metrics import INTENT_HEADING, UNITS, intent_line, wrench_metrics
 
 USER_ERRORS = (BagError, DescriptionError, EstimatorError, TrainingError, ModelFileError)
 
@@ -51,16 +51,26 @@ def format_table(rows) -> str:
     return '\n'.join(lines)
 
 
-def evaluate_rows(result, label: str):
+def evaluate_rows(bag, estimate, label: str):
     """Metrics rows of one estimate and, where the bag has it, the baseline beside it."""
-    truth = result.bag.wrench_at_samples(names.bag_topic(names.GROUND_TRUTH_WRENCH))
+    truth = bag.wrench_at_samples(names.bag_topic(names.GROUND_TRUTH_WRENCH))
     if truth is None:
-        raise BagError(f'{result.bag.path}: no {names.bag_topic(names.GROUND_TRUTH_WRENCH)} to evaluate against')
-    rows = [(label, wrench_metrics(result.wrench, truth))]
-    baseline = result.bag.wrench_at_samples(names.bag_topic(names.BASELINE_WRENCH))
+        raise BagError(f'{bag.path}: no {names.bag_topic(names.GROUND_TRUTH_WRENCH)} to evaluate against')
+    estimates = {label: estimate}
+    baseline = bag.wrench_at_samples(names.bag_topic(names.BASELINE_WRENCH))
     if baseline is not None:
-        rows.append(('baseline (authors)', wrench_metrics(baseline, truth)))
-    return rows, truth, baseline
+        estimates['baseline (authors)'] = baseline
+    return estimates, truth
+
+
+def _recorded_estimate(path, topic: str, description):
+    from .bagio import read_gripper_bag
+    bag = read_gripper_bag(path, description.n_fingers, description.name)
+    estimate = bag.wrench_at_samples(topic)
+    if estimate is None:
+        raise BagError(f'{path}: no {topic} topic to evaluate (its WrenchStamped topics: '
+                       f'{sorted(bag.wrenches) or "none"})')
+    return bag, estimate
 
 
 def cmd_evaluate(args) -> int:
@@ -72,15 +82,23 @@ def cmd_evaluate(args) -> int:
     if args.plot and len(args.bags) > 1:
         raise BagError('--plot draws one bag; name a single bag with it')
     for path in args.bags:
-        result = estimate_bag(path, description, args.method, args.model)
-        rows, truth, baseline = evaluate_rows(result, f'{args.method} (ours)')
-        print(f'\n{path} ({len(result.valid)} samples, {int(result.valid.sum())} estimated)')
-        print(format_table(rows))
+        if args.topic:
+            bag, estimate = _recorded_estimate(path, args.topic, description)
+            label, counts = args.topic, f'{int(np.isfinite(estimate).all(axis=1).sum())} with an estimate'
+        else:
+            result = estimate_bag(path, description, args.method, args.model)
+            bag, estimate, label = result.bag, result.wrench, f'{args.method} (ours)'
+            counts = f'{int(result.valid.sum())} estimated'
+        estimates, truth = evaluate_rows(bag, estimate, label)
+        print(f'\n{path} ({len(bag.stamps_ns)} samples, {counts})')
+        print(format_table([(name, wrench_metrics(e, truth)) for name, e in estimates.items()]))
+        print(INTENT_HEADING)
+        for name, e in estimates.items():
+            print(intent_line(name, e, truth))
         if args.plot:
             from .plotting import plot_wrenches
-            t = (result.bag.stamps_ns - result.bag.stamps_ns[0]) * 1e-9
-            plot_wrenches(args.plot, t, {'ground truth': truth, 'baseline (authors)': baseline,
-                                         f'{args.method} (ours)': result.wrench}, title=str(path))
+            t = (bag.stamps_ns - bag.stamps_ns[0]) * 1e-9
+            plot_wrenches(args.plot, t, {'ground truth': truth, **estimates}, title=str(path))
             print(f'plot: {args.plot}')
     return 0
 
@@ -117,6 +135,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('evaluate', help='RMSE / MAE / correlation against ground_truth/wrench')
     _add_estimator_options(p)
     p.add_argument('--plot', metavar='FILE.png', help='draw estimate, baseline and ground truth')
+    p.add_argument('--topic', default='', metavar='TOPIC',
+                   help='evaluate the WrenchStamped estimate recorded on TOPIC in each bag (e.g. '
+                        '/gripper/interaction_wrench from the node or `phri estimate`) instead of '
+                        'estimating')
     p.add_argument('--cv', action='store_true',
                    help='compare --methods leave-one-recording-out instead (models trained here)')
     p.add_argument('--methods', default='analytical,learned,hybrid',

@@ -9,11 +9,10 @@ import numpy as np
 
 from force_estimator.analytical import AnalyticalModel
 from force_estimator.description import load_description
-from force_estimator.intent import KGF, intent_scores
 from force_estimator.training import cross_validate, load_recordings, permutation_importance
 from msg_conventions.names import WRENCH_AXES
 
-from .metrics import UNITS, axis_metrics
+from .metrics import INTENT_HEADING, UNITS, axis_metrics, intent_line
 
 
 def _pooled(estimates: dict, recordings) -> tuple[np.ndarray, np.ndarray]:
@@ -54,13 +53,9 @@ def run_cross_validation(args) -> int:
                           for label in estimates)
             print(f'{r.name:<{width}}{axis:<9}{row}')
 
-    print('\nuser intent (samples with |F| > 2 N in the X-Z plane): binary (sign of Fx), four '
-          'directions, continuous angle and magnitude error')
+    print(f'\n{INTENT_HEADING}')
     for label, per_recording in estimates.items():
-        s = intent_scores(*_pooled(per_recording, recordings))
-        print(f'{label:<26}binary {100 * s.binary_accuracy:5.1f} %   4-way {100 * s.four_way_accuracy:5.1f} %'
-              f'   angle {s.angle_error_deg:5.1f} deg   magnitude {s.magnitude_error_n:5.2f} N '
-              f'({s.magnitude_error_n / KGF:.2f} kgf)   n={s.samples}')
+        print(intent_line(label, *_pooled(per_recording, recordings)))
 
     if args.importance:
         for label, folds in models.items():

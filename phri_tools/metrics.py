@@ -3,6 +3,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from force_estimator.intent import KGF, intent_scores
 from msg_conventions.names import WRENCH_AXES
 
 UNITS = {'force_x': 'N', 'force_z': 'N', 'torque_z': 'N·m'}
@@ -33,3 +34,15 @@ def wrench_metrics(estimate: np.ndarray, truth: np.ndarray) -> dict[str, AxisMet
     """Per-axis metrics of (n, 3) arrays in WRENCH_AXES order."""
     return {axis: axis_metrics(estimate[:, i], truth[:, i]) for i, axis in enumerate(WRENCH_AXES)}
 
+
+
+INTENT_HEADING = ('user intent (samples with |F| > 2 N in the X-Z plane): binary (sign of Fx), '
+                  'four directions, continuous angle and magnitude error')
+
+
+def intent_line(label: str, estimate: np.ndarray, truth: np.ndarray) -> str:
+    """One row of the 2020 paper's Table 3 for an (n, 3) estimate against ground truth."""
+    s = intent_scores(estimate, truth)
+    return (f'{label:<26}binary {100 * s.binary_accuracy:5.1f} %   4-way {100 * s.four_way_accuracy:5.1f} %'
+            f'   angle {s.angle_error_deg:5.1f} deg   magnitude {s.magnitude_error_n:5.2f} N '
+            f'({s.magnitude_error_n / KGF:.2f} kgf)   n={s.samples}')

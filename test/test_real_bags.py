@@ -71,9 +71,26 @@ def test_phri_evaluate_prints_ours_and_the_baseline_and_plots(tmp_path):
     lines = run.stdout.splitlines()
     ours = [line for line in lines if line.startswith('analytical (ours)')]
     theirs = [line for line in lines if line.startswith('baseline (authors)')]
-    assert [line.split()[2] for line in ours] == list(names.WRENCH_AXES)
-    assert len(theirs) == 3
+    assert [line.split()[2] for line in ours[:3]] == list(names.WRENCH_AXES)
+    assert len(ours) == len(theirs) == 4 and 'binary' in ours[3] and 'binary' in theirs[3]
     assert plot.stat().st_size > 10_000
+
+
+def test_phri_evaluate_scores_a_recorded_estimate_like_the_one_it_computes(tmp_path):
+    out = tmp_path / 'estimated'
+    assert _phri('estimate', REAL_BAGS / 'interT2', out).returncode == 0
+    direct = _phri('evaluate', REAL_BAGS / 'interT2')
+    recorded = _phri('evaluate', '--topic', '/gripper/interaction_wrench', out)
+    assert direct.returncode == 0 and recorded.returncode == 0, recorded.stderr
+    rows = lambda run, label: [line[len(label):].split() for line in run.stdout.splitlines()  # noqa: E731
+                               if line.startswith(label)]
+    # The recorded topic holds the very numbers `evaluate` computes: same table, same intent row.
+    assert rows(recorded, '/gripper/interaction_wrench') == rows(direct, 'analytical (ours)')
+    assert len(rows(recorded, '/gripper/interaction_wrench')) == 4        # three axes + intent
+    assert rows(recorded, 'baseline (authors)') == rows(direct, 'baseline (authors)')
+    missing = _phri('evaluate', '--topic', '/gripper/nothing_here', REAL_BAGS / 'interT2')
+    assert missing.returncode == 2 and 'no /gripper/nothing_here topic' in missing.stderr
+    assert '/gripper/ground_truth/wrench' in missing.stderr and 'Traceback' not in missing.stderr
 
 
 def test_a_bag_without_joint_states_is_a_clear_error(tmp_path):
