@@ -5,7 +5,9 @@ correction can reach on the real recordings, and what the rest of the error foll
    analytical wrench (its three axes and a constant), fitted on that recording itself. No
    honest model sees its test recording, so this bounds what a linear correction of the
    analytical estimate can do; the pooled RMSE is set against the authors' baseline.
-2. Arm motion: on the two recordings where the Panda moved (complY1, complT1), the share of
+2. Training error: the hybrid (as `phri train` makes it) fitted on all nine recordings and
+   scored on them: what it reaches when the test recordings are its training data.
+3. Arm motion: on the two recordings where the Panda moved (complY1, complT1), the share of
    the ground truth's departure from the analytical estimate that the arm's own motion
    (its pose and twist, logged in those bags, never seen by the gripper) explains linearly.
 """
@@ -15,7 +17,7 @@ import numpy as np
 
 from force_estimator.analytical import AnalyticalModel
 from force_estimator.description import load_description
-from force_estimator.training import load_recordings
+from force_estimator.training import REGRESSOR_KINDS, fit, load_recordings
 from msg_conventions.names import WRENCH_AXES
 from phri_tools.bagio import TYPESTORE, _open, _stamp_ns
 
@@ -41,6 +43,20 @@ def oracle_linear_fit(recordings, model):
               '| authors\' baseline | ' + ' | '.join(f'{v:.3f}' for v in baseline) + ' |',
               '| oracle linear fit | ' + ' | '.join(f'{v:.3f}' for v in oracle) + ' |',
               '| oracle / baseline | ' + ' | '.join(f'{v:.2f}' for v in oracle / baseline) + ' |']
+    return lines
+
+
+def training_error(recordings, description):
+    lines = ['| hybrid, trained and scored on all nine | ' + ' | '.join(WRENCH_AXES) + ' |',
+             '|---|---|---|---|']
+    for regressor in REGRESSOR_KINDS:
+        model = fit(recordings, description, 'hybrid', regressor)
+        err = np.vstack([model.predict_batch(r.joints, r.current, r.pwm) - r.truth for r in recordings])
+        base = np.vstack([r.baseline - r.truth for r in recordings])
+        rmse = np.sqrt(np.mean(err ** 2, axis=0))
+        ratio = rmse / np.sqrt(np.mean(base ** 2, axis=0))
+        lines.append(f'| {regressor}: RMSE (/ baseline) | ' + ' | '.join(
+            f'{v:.3f} ({q:.2f})' for v, q in zip(rmse, ratio)) + ' |')
     return lines
 
 
@@ -101,6 +117,9 @@ def main():
         'Oracle linear fit of the ground truth on the analytical wrench, fitted on each '
         'recording itself (RMSE, N and N·m): no honest estimator does better with a linear '
         'correction.', '', *oracle_linear_fit(recordings, model), '',
+        'The hybrid\'s training error: what it reaches on recordings it has seen (its held-out '
+        'figures can be expected above it):', '',
+        *training_error(recordings, description), '',
         'Under active compliance the arm moved; its motion (in the bag, not sensed by the '
         'gripper) explains much of what the ground truth adds to the gripper\'s estimate:', '',
         *explained_by_arm(recordings, model, paths),

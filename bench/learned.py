@@ -2,10 +2,11 @@
 `predict` on the same fitted model, in the same run; and the hybrid as the node runs it.
 
 Models are fitted here on the real recordings: the forest with the paper's 40 trees, min
-leaf 5; the SVR exactly as `phri train --regressor svr` fits force x (grid-searched on
-its evenly spaced samples). The SVR's one-sample cost is a matrix-vector product over its
-support vectors and their kernel's exp: bound by the model's size, not by call overhead. Aims (issue 6): at least 30x faster than scikit-learn, at most 100 µs per
-sample for the hybrid in the node's path.
+leaf 5; the SVR exactly as `phri train --regressor svr` fits force x (grid-searched on its
+evenly spaced samples). The SVR's one-sample cost is a matrix-vector product over its
+support vectors and their kernel's exp: bound by the model's size, not by call overhead.
+Aims (issue 6): at least 30x faster than scikit-learn, at most 100 µs per sample for the
+hybrid in the node's path.
 """
 import glob
 
@@ -53,11 +54,13 @@ def main():
     svr_gap = np.max(np.abs([svr_arrays.predict_one(x) for x in check]
                             - (y_mean + y_scale * svr.predict(scaler.transform(check)))))
 
-    hybrid = WrenchEstimator(fit(recordings, description, 'hybrid'))
     grasp = recordings[0].joints[1500]
-    for _ in range(20):                  # past the grasp's settling samples
-        hybrid.estimate_one(grasp)
-    per_hybrid = best_per_call(lambda: hybrid.estimate_one(grasp), 5000)
+    per_hybrid = {}
+    for regressor in ('linear', 'forest', 'svr'):
+        hybrid = WrenchEstimator(fit(recordings, description, 'hybrid', regressor))
+        for _ in range(20):              # past the grasp's settling samples
+            hybrid.estimate_one(grasp)
+        per_hybrid[regressor] = best_per_call(lambda: hybrid.estimate_one(grasp), 5000)  # noqa: B023
 
     write_results('learned', 'Learned models: one-sample inference', [
         f'{len(X)} grasp samples of {len(recordings)} real recordings, {X.shape[1]} features.', '',
@@ -69,8 +72,9 @@ def main():
         f'Largest difference to scikit-learn over {len(check)} samples, one at a time: forest '
         f'{forest_gap:.1e} N, SVR {svr_gap:.1e} N.',
         '', '| path | per sample | aim |', '|---|---|---|',
-        f'| hybrid in the node path (features + analytical + linear stage + 3-axis forest + tare) | '
-        f'{per_hybrid * 1e6:.1f} µs | ≤ 100 µs |',
+        *[f'| hybrid ({regressor}) in the node path: features, analytical, linear stage'
+          f'{"" if regressor == "linear" else f", 3-axis {regressor}"}, tare | {t * 1e6:.1f} µs | ≤ 100 µs |'
+          for regressor, t in per_hybrid.items()],
     ])
 
 

@@ -6,10 +6,10 @@ layout, the units and the library versions. Loading never unpickles anything
 (`allow_pickle=False`); a file made for another gripper, another feature layout or another
 format is a clear `ModelFileError`.
 
-`learned`: one regressor per wrench axis on the features. `hybrid`: the analytical
-estimate plus a learned correction, with the analytical estimate among the features; the
-correction is a linear stage on the analytical block (its wrench, per-finger forces and
-history) plus a forest or SVR on every feature for what the linear stage leaves.
+`learned`: one regressor per wrench axis on the features (forest, SVR or linear). `hybrid`:
+the analytical estimate plus a learned correction, with the analytical estimate among the
+features: a linear stage on the analytical block (its wrench, per-finger forces and history),
+alone or followed by a forest or SVR on every feature for what the linear stage leaves.
 """
 import hashlib
 import json
@@ -49,27 +49,37 @@ class LearnedModel:
             raise ValueError(f'method must be one of {LEARNED_METHODS}, got {method!r}')
         self.method = method
         self.spec = spec
-        self.regressors = regressors            # ForestArrays (3 outputs) or [SVRArrays] * 3
-        self.linear = linear                    # the hybrid's first stage, added to the regressors'
+        if regressors is None and linear is None:
+            raise ValueError('a model needs a linear stage, a regressor or both')
+        self.regressors = regressors            # ForestArrays (3 outputs), [SVRArrays] * 3 or None
+        self.linear = linear                    # LinearArrays (3 outputs) or None; the two add up
         self.description = description
         self.analytical = AnalyticalModel(description) if spec.analytical else None
         self.header = header or {}
         self.needs_actuators = spec.actuators
         self.joint_roles = spec.roles
 
+    @property
+    def regressor_kind(self) -> str:
+        if self.regressors is None:
+            return LinearArrays.KIND
+        return ForestArrays.KIND if isinstance(self.regressors, ForestArrays) else SVRArrays.KIND
+
     def regress(self, features: np.ndarray) -> np.ndarray:
+        out = self.linear.predict(features) if self.linear else 0.0
         if isinstance(self.regressors, ForestArrays):
-            out = self.regressors.predict(features)
-        else:
-            out = np.stack([r.predict(features) for r in self.regressors], axis=-1)
-        return out + self.linear.predict(features) if self.linear else out
+            out = out + self.regressors.predict(features)
+        elif self.regressors is not None:
+            out = out + np.stack([r.predict(features) for r in self.regressors], axis=-1)
+        return out
 
     def regress_one(self, features: np.ndarray) -> np.ndarray:
+        out = self.linear.predict_one(features) if self.linear else 0.0
         if isinstance(self.regressors, ForestArrays):
-            out = self.regressors.predict_one(features)
-        else:
-            out = np.array([r.predict_one(features) for r in self.regressors])
-        return out + self.linear.predict_one(features) if self.linear else out
+            out = out + self.regressors.predict_one(features)
+        elif self.regressors is not None:
+            out = out + np.array([r.predict_one(features) for r in self.regressors])
+        return out
 
     def analytical_features(self, joints):
         return self.analytical.wrench_and_finger_forces(joints) if self.analytical else None
@@ -116,8 +126,7 @@ def save_model(path, model: LearnedModel, extra_header: dict | None = None):
         'features': model.spec.names(),
         'outputs': ['force_x', 'force_z', 'torque_z'],
         'units': UNITS,
-        'regressor': (ForestArrays.KIND if isinstance(model.regressors, ForestArrays)
-                      else SVRArrays.KIND),
+        'regressor': model.regressor_kind,
         'linear_stage': model.linear is not None,
         'libraries': {'numpy': np.__version__, 'scikit-learn': sklearn.__version__},
         **(extra_header or {}),
@@ -125,7 +134,7 @@ def save_model(path, model: LearnedModel, extra_header: dict | None = None):
     arrays = {}
     if isinstance(model.regressors, ForestArrays):
         arrays.update(model.regressors.to_arrays('forest_'))
-    else:
+    elif model.regressors is not None:
         for axis, regressor in zip(header['outputs'], model.regressors):
             arrays.update(regressor.to_arrays(f'svr_{axis}_'))
     if model.linear is not None:
@@ -166,9 +175,13 @@ def load_model(path, description: GripperDescription) -> LearnedModel:
     try:
         if kind == ForestArrays.KIND:
             regressors = ForestArrays.from_arrays(arrays, 'forest_')
+        elif kind == LinearArrays.KIND:
+            regressors = None
         else:
             regressors = [SVRArrays.from_arrays(arrays, f'svr_{axis}_') for axis in header['outputs']]
         linear = LinearArrays.from_arrays(arrays, 'linear_') if header.get('linear_stage') else None
+        if regressors is None and linear is None:
+            raise KeyError('linear_coef')
     except KeyError as exc:
         raise ModelFileError(f'{path}: incomplete model file, {exc} missing') from exc
     if linear is not None and (linear.columns.max(initial=-1) >= len(header['features'])

@@ -160,7 +160,8 @@ class SVRArrays:
 
 @dataclass(frozen=True)
 class LinearArrays:
-    """Per output k: y_k = intercept_k + coef_k · (x[columns] − x_mean) / x_scale."""
+    """Per output k: y_k = intercept_k + coef_k · (x[columns] − x_mean) / x_scale (a ridge
+    regression per output; an output ignores a column where its coefficient is 0)."""
     columns: np.ndarray     # (n_in,) int, which features it reads
     x_mean: np.ndarray      # (n_in,)
     x_scale: np.ndarray     # (n_in,)
@@ -168,12 +169,6 @@ class LinearArrays:
     intercept: np.ndarray   # (n_outputs,)
 
     KIND = 'linear'
-
-    @classmethod
-    def from_sklearn(cls, columns, scaler, ridges) -> 'LinearArrays':
-        """One fitted linear model per output, on `scaler.transform(x[:, columns])`."""
-        return cls(np.asarray(columns, dtype=np.intp), scaler.mean_.copy(), scaler.scale_.copy(),
-                   np.stack([r.coef_ for r in ridges]), np.array([float(r.intercept_) for r in ridges]))
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """x (n, n_features) -> (n, n_outputs)."""
@@ -193,4 +188,4 @@ class LinearArrays:
                    get('intercept').astype(float))
 
 
-REGRESSORS = {ForestArrays.KIND: ForestArrays, SVRArrays.KIND: SVRArrays}
+REGRESSORS = {ForestArrays.KIND: ForestArrays, SVRArrays.KIND: SVRArrays, LinearArrays.KIND: LinearArrays}

@@ -1,14 +1,16 @@
 """Training and honest evaluation of the learned and hybrid estimators (scikit-learn).
 
 - `fit` trains one regressor per wrench axis on recordings that carry ground truth.
-  The hybrid first fits a linear stage per axis: ridge regression of the analytical model's
-  error on the analytical block of the features (its wrench, per-finger forces and their
-  history), standardised, the penalty chosen by leave-one-recording-out within the training
-  recordings; the regressor then learns what that stage leaves. Random forest: the paper's 40 trees, minimum leaf 5, for `learned`; for the `hybrid`'s
-  correction a forest with larger leaves and bounded depth, because it corrects an already
-  good estimate from few recordings (see docs/learned.md). SVR: RBF kernel on standardised
-  inputs and targets, C / γ / ε chosen by a cross-validated grid search grouped by recording,
-  on at most `SVR_SAMPLES` evenly spaced samples (its cost grows with the square of them).
+  `linear`: ridge regression on standardised features, the penalty chosen by
+  leave-one-recording-out within the training recordings. Random forest: the paper's 40
+  trees, minimum leaf 5, for `learned`. SVR: RBF kernel on standardised inputs and targets,
+  C / γ / ε chosen by a cross-validated grid search grouped by recording, on at most
+  `SVR_SAMPLES` evenly spaced samples (its cost grows with the square of them).
+- The hybrid learns the analytical model's error. Its correction always starts with a linear
+  stage on the analytical block of the features, per axis (`hybrid_linear_inputs`); with
+  `regressor` forest (40 trees, leaves of at least 500, depth at most 6: it corrects an
+  already good estimate from few recordings) or SVR, that regressor then learns what the
+  linear stage leaves; with `linear` (the default) the linear stage is the whole correction.
 - `cross_validate` is leave-one-recording-out: a recording never feeds both the training and
   its own test, as the paper's per-volunteer folds.
 - `permutation_importance` is the increase of a held-out RMSE when one feature's column is
@@ -28,11 +30,16 @@ from .regressors import ForestArrays, LinearArrays, SVRArrays
 
 FOREST = dict(n_estimators=40, min_samples_leaf=5)               # Ballesteros et al. 2020
 HYBRID_HISTORY = (0.5, 2.0)       # s: moving averages of the analytical wrench (features.py)
-HYBRID_RIDGE_ALPHAS = (1.0, 10.0, 100.0, 1e3, 1e4, 1e5)
+RIDGE_ALPHAS = (0.01, 0.1, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5)
 HYBRID_FOREST = dict(n_estimators=40, min_samples_leaf=500, max_depth=6, max_features=0.33)
 SVR_GRID = {'C': [1.0, 10.0, 100.0], 'gamma': ['scale', 0.03, 0.3], 'epsilon': [0.1]}
 SVR_SAMPLES = 2000
-REGRESSOR_KINDS = ('forest', 'svr')
+REGRESSOR_KINDS = ('linear', 'forest', 'svr')
+DEFAULT_REGRESSOR = {'learned': 'forest', 'hybrid': 'linear'}
+# The lateral axes (force x, torque z) are both sums of the two finger pairs' lateral forces:
+# their correction reads those two channels and their history, not the grasp's squeeze (force
+# z), which changes from grasp to grasp. Force z's correction reads the whole analytical block.
+LATERAL_INPUTS = ('analytical_force_x', 'analytical_torque_z')
 
 
 class TrainingError(ValueError):
@@ -85,9 +92,18 @@ def design(recording: Recording, spec: FeatureSpec, analytical: AnalyticalModel 
     return X, an, valid
 
 
+def hybrid_linear_inputs(spec: FeatureSpec) -> list[list[int]]:
+    """Per output axis, the feature columns the hybrid's linear stage reads."""
+    names_ = spec.names()
+    block = [j for j, name in enumerate(names_) if name.startswith('analytical_')]
+    lateral = [j for j in block if names_[j].startswith(LATERAL_INPUTS)]
+    return [lateral, block, lateral]
+
+
 def fit(recordings: list[Recording], description: GripperDescription, method: str,
-        regressor: str = 'forest', seed: int = 0, spec: FeatureSpec | None = None) -> LearnedModel:
+        regressor: str | None = None, seed: int = 0, spec: FeatureSpec | None = None) -> LearnedModel:
     from sklearn.ensemble import RandomForestRegressor
+    regressor = regressor or DEFAULT_REGRESSOR[method]
     if regressor not in REGRESSOR_KINDS:
         raise TrainingError(f'unknown regressor {regressor!r}; expected one of {REGRESSOR_KINDS}')
     if method == 'hybrid' and description.finger_type != 'compliant':
@@ -102,9 +118,10 @@ def fit(recordings: list[Recording], description: GripperDescription, method: st
     # The hybrid learns the analytical model's error; `learned` the wrench itself.
     Y = np.vstack([(r.truth - (an if spec.analytical else 0.0))[v] for r, (_, an, v) in zip(recordings, rows)])
     groups = np.concatenate([np.full(v.sum(), i) for i, (_, _, v) in enumerate(rows)])
-    linear, detail = None, {}
-    if method == 'hybrid':
-        linear, detail['linear_alpha'] = _fit_linear_stage(X, Y, groups, spec)
+    linear, regressors, detail = None, None, {'regressor': regressor}
+    if method == 'hybrid' or regressor == 'linear':
+        inputs = hybrid_linear_inputs(spec) if method == 'hybrid' else [list(range(X.shape[1]))] * 3
+        linear, detail['linear_alpha'] = fit_linear(X, Y, groups, inputs)
         Y = Y - linear.predict(X)
     if regressor == 'forest':
         params = HYBRID_FOREST if method == 'hybrid' else FOREST
@@ -112,23 +129,30 @@ def fit(recordings: list[Recording], description: GripperDescription, method: st
                    for k in range(3)]
         regressors = ForestArrays.from_sklearn(forests)
         detail['forest'] = params
-    else:
+    elif regressor == 'svr':
         regressors, detail['svr'] = _fit_svrs(X, Y, groups, seed)
     model = LearnedModel(method, spec, regressors, description, linear=linear)
     model.training = {'recordings': [r.name for r in recordings], 'samples': int(len(X)), **detail}
     return model
 
 
-def _fit_linear_stage(X, Y, groups, spec: FeatureSpec):
+def fit_linear(X, Y, groups, inputs: list[list[int]]):
+    """Ridge regression of each column of Y on its own feature columns (standardised), the
+    penalty chosen by leave-one-recording-out: (LinearArrays, chosen penalties)."""
     from sklearn.linear_model import RidgeCV
     from sklearn.model_selection import LeaveOneGroupOut
     from sklearn.preprocessing import StandardScaler
-    columns = [j for j, name in enumerate(spec.names()) if name.startswith('analytical_')]
+    columns = sorted(set().union(*inputs))
     scaler = StandardScaler().fit(X[:, columns])
     Z = scaler.transform(X[:, columns])
     folds = list(LeaveOneGroupOut().split(Z, groups=groups)) if len(np.unique(groups)) >= 2 else None
-    ridges = [RidgeCV(alphas=HYBRID_RIDGE_ALPHAS, cv=folds).fit(Z, Y[:, k]) for k in range(Y.shape[1])]
-    return LinearArrays.from_sklearn(columns, scaler, ridges), [float(r.alpha_) for r in ridges]
+    coef, intercept, alphas = np.zeros((len(inputs), len(columns))), np.zeros(len(inputs)), []
+    for k, axis_inputs in enumerate(inputs):
+        use = [columns.index(j) for j in axis_inputs]
+        ridge = RidgeCV(alphas=RIDGE_ALPHAS, cv=folds).fit(Z[:, use], Y[:, k])
+        coef[k, use], intercept[k] = ridge.coef_, ridge.intercept_
+        alphas.append(float(ridge.alpha_))
+    return LinearArrays(np.array(columns, dtype=np.intp), scaler.mean_, scaler.scale_, coef, intercept), alphas
 
 
 def _fit_svrs(X, Y, groups, seed):
@@ -157,7 +181,7 @@ def _fit_svrs(X, Y, groups, seed):
 
 
 def cross_validate(recordings: list[Recording], description: GripperDescription, method: str,
-                   regressor: str = 'forest', seed: int = 0):
+                   regressor: str | None = None, seed: int = 0):
     """Leave-one-recording-out: ({name: (n, 3) wrench of the held-out recording},
     {name: the model that did not see it})."""
     if len(recordings) < 2:

@@ -12,7 +12,7 @@ import numpy as np
 from force_estimator.description import DescriptionError, load_description
 from force_estimator.estimator import METHODS, EstimatorError
 from force_estimator.learned import ModelFileError
-from force_estimator.training import TrainingError
+from force_estimator.training import REGRESSOR_KINDS, TrainingError
 from msg_conventions import names
 
 from .bagio import BagError
@@ -110,7 +110,7 @@ def cmd_train(args) -> int:
     recordings = load_recordings(args.bags, description)
     model = fit(recordings, description, args.method, args.regressor, args.seed)
     save_model(args.output, model, {'training': model.training})
-    print(f'{args.output}: {args.method} model ({args.regressor}) of {description.name}, '
+    print(f'{args.output}: {args.method} model ({model.training["regressor"]}) of {description.name}, '
           f'{len(model.spec.names())} features, trained on {model.training["samples"]} samples '
           f'of {len(recordings)} recordings')
     return 0
@@ -143,8 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help='compare --methods leave-one-recording-out instead (models trained here)')
     p.add_argument('--methods', default='analytical,learned,hybrid',
                    help='with --cv: comma-separated methods (default: %(default)s)')
-    p.add_argument('--regressor', default='forest', choices=('forest', 'svr'),
-                   help='with --cv: the learned models\' regressor (default: %(default)s)')
+    p.add_argument('--regressor', default=None, choices=REGRESSOR_KINDS,
+                   help='with --cv: the learned models\' regressor (default: forest for learned, '
+                        'linear for hybrid)')
     p.add_argument('--importance', action='store_true',
                    help='with --cv: a permutation feature-importance table (held-out recordings)')
     p.add_argument('--seed', type=int, default=0)
@@ -155,7 +156,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--gripper', default='taislab_4f_compliant',
                    help='gripper description name or YAML path (default: %(default)s)')
     p.add_argument('--method', default='hybrid', choices=('learned', 'hybrid'))
-    p.add_argument('--regressor', default='forest', choices=('forest', 'svr'))
+    p.add_argument('--regressor', default=None, choices=REGRESSOR_KINDS,
+                   help='learned: the model; hybrid: the stage after the linear one, or linear for '
+                        'none (default: forest for learned, linear for hybrid)')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--output', required=True, metavar='MODEL', help='model file to write (.npz)')
     p.add_argument('bags', nargs='+')

@@ -31,9 +31,9 @@ def run_cross_validation(args) -> int:
             model = AnalyticalModel(description)
             estimates[method] = {r.name: model.wrench(r.joints) for r in recordings}
         else:
-            label = f'{method} ({args.regressor})'
-            estimates[label], models[label] = cross_validate(recordings, description, method,
-                                                             args.regressor, args.seed)
+            predictions, folds = cross_validate(recordings, description, method, args.regressor, args.seed)
+            label = f'{method} ({next(iter(folds.values())).training["regressor"]})'
+            estimates[label], models[label] = predictions, folds
     if all(r.baseline is not None for r in recordings):
         estimates['baseline (authors)'] = {r.name: r.baseline for r in recordings}
 
@@ -62,9 +62,14 @@ def run_cross_validation(args) -> int:
             gains = [permutation_importance(folds[r.name], [r], args.seed) for r in recordings]
             names = list(gains[0])
             mean = {n: np.mean([g[n] for g in gains], axis=0) for n in names}
-            top = sorted(names, key=lambda n: -np.max(mean[n] / np.array([1.0, 1.0, 0.1])))[:12]
-            print(f'\npermutation importance, {label}: RMSE increase on held-out recordings')
-            print(f'{"feature":<30}' + ''.join(f'{a:>12}' for a in WRENCH_AXES))
+            # The four that matter most to each axis, in the order of the axis they matter to.
+            top = []
+            for k in range(len(WRENCH_AXES)):
+                top += [n for n in sorted(names, key=lambda n: -mean[n][k])[:4] if n not in top]
+            print(f'\npermutation importance, {label}: RMSE increase on held-out recordings '
+                  '(the top four per axis)')
+            width = max(len(n) for n in top) + 2
+            print(f'{"feature":<{width}}' + ''.join(f'{a:>12}' for a in WRENCH_AXES))
             for n in top:
-                print(f'{n:<30}' + ''.join(f'{v:>12.4f}' for v in mean[n]))
+                print(f'{n:<{width}}' + ''.join(f'{v:>12.4f}' for v in mean[n]))
     return 0

@@ -49,8 +49,8 @@ class Replayer:
         self.executor.add_node(self.node)
         self.publisher = self.node.create_publisher(JointState, names.JOINT_STATES, contract_qos())
         self.wrenches: dict[int, tuple] = {}
-        self.node.create_subscription(WrenchStamped, names.INTERACTION_WRENCH, self._on_wrench,
-                                      contract_qos())
+        self.subscription = self.node.create_subscription(WrenchStamped, names.INTERACTION_WRENCH,
+                                                          self._on_wrench, contract_qos())
 
     def _on_wrench(self, msg: WrenchStamped):
         w = msg.wrench
@@ -68,9 +68,8 @@ class Replayer:
     def wait_for_estimator(self, timeout: float = 20.0) -> bool:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if self.publisher.get_subscription_count() > 0 and \
-                    self.node.count_publishers(names.INTERACTION_WRENCH) > 0:
-                self.spin_for(0.2)  # let the subscription's matching settle both ways
+            if self.publisher.get_subscription_count() > 0 and self.subscription.get_publisher_count() > 0:
+                self.spin_for(0.2)  # our side has matched; let the estimator's side match us too
                 return True
             self.spin_for(0.05)
         return False

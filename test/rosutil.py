@@ -97,6 +97,15 @@ class TestNode:
             time.sleep(period)
         return predicate()
 
+    def wait_matched(self, *endpoints, timeout: float = 15.0) -> bool:
+        """Every publisher has a matched subscription and every subscription a matched
+        publisher: from then on, with VOLATILE durability, nothing sent between them is lost
+        to discovery. (Matching is per endpoint: one direction says nothing of the other.)"""
+        def matched(e):
+            return (e.get_subscription_count() if hasattr(e, 'get_subscription_count')
+                    else e.get_publisher_count()) > 0
+        return self.wait_until(lambda: all(matched(e) for e in endpoints), timeout)
+
     def close(self):
         self.executor.shutdown()
         self.node.destroy_node()

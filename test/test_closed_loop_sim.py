@@ -116,17 +116,16 @@ def test_the_arm_follows_the_person_through_the_estimator():
         assert estimator.wait_for_output('estimating the interaction wrench'), estimator.text()
         assert controller.wait_for_output('compliance controller ready'), controller.text()
         twists = {}
-        tn.node.create_subscription(TwistStamped, names.TWIST_CMD,
-                                    lambda m: twists.__setitem__(stamp_to_ns(m.header.stamp), twist_vector(m)),
-                                    contract_qos())
+        twist_subscription = tn.node.create_subscription(
+            TwistStamped, names.TWIST_CMD,
+            lambda m: twists.__setitem__(stamp_to_ns(m.header.stamp), twist_vector(m)), contract_qos())
         publisher = tn.node.create_publisher(JointState, names.JOINT_STATES, contract_qos())
         enable = tn.node.create_client(SetBool, 'compliance_controller/enable')
         assert enable.wait_for_service(timeout_sec=15.0)
         future = enable.call_async(SetBool.Request(data=True))
         assert tn.wait_until(future.done, 10.0) and future.result().success
-        assert tn.wait_until(lambda: publisher.get_subscription_count() > 0
-                             and tn.node.count_publishers(names.TWIST_CMD) > 0, 15.0)
-        tn.wait_until(lambda: False, 0.3)    # let both nodes' subscriptions match
+        assert tn.wait_matched(publisher, twist_subscription)
+        tn.wait_until(lambda: False, 0.3)    # let the estimator's and controller's endpoints match
         for k in range(int((settle.max() + 1.0) / PERIOD)):
             s = sim.step(k * PERIOD, human_wrench=arm.damping_wrench(), gripper_pose_offset=arm.offset())
             force, torque = arm.person(s.limb_displacement)

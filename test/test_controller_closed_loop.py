@@ -96,7 +96,8 @@ class ArmAndPerson:
         self.lock = threading.Lock()
         node = tn.node
         self.publisher = node.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, contract_qos())
-        node.create_subscription(TwistStamped, names.TWIST_CMD, self.on_twist, contract_qos())
+        self.twist_subscription = node.create_subscription(TwistStamped, names.TWIST_CMD, self.on_twist,
+                                                           contract_qos())
         self.start = self.last = None
         self.twist_ages: list[float] = []
         self.intervals: list[float] = []
@@ -132,7 +133,7 @@ def test_loop_through_the_node_over_topics_settles_within_the_derived_time_and_b
             assert client.wait_for_service(timeout_sec=15.0)
             future = client.call_async(SetBool.Request(data=True))
             assert tn.wait_until(future.done, 10.0) and future.result().success
-            assert tn.wait_until(lambda: sim.publisher.get_subscription_count() > 0, 15.0)
+            assert tn.wait_matched(sim.publisher, sim.twist_subscription)
             sim.run()
             assert tn.wait_until(lambda: bool(sim.rows) and sim.rows[-1][0] > run_for, run_for + 30.0)
             sim.timer.cancel()

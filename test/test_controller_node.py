@@ -34,7 +34,8 @@ class Probe:
         self.twists: list[tuple[float, TwistStamped]] = []   # (receipt monotonic time, msg)
         self.diagnostics: list[DiagnosticArray] = []
         self.lock = threading.Lock()
-        node.create_subscription(TwistStamped, names.TWIST_CMD, self._on_twist, contract_qos())
+        self.twist_subscription = node.create_subscription(TwistStamped, names.TWIST_CMD, self._on_twist,
+                                                           contract_qos())
         node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self.diagnostics.append, 10)
         self.enable_client = node.create_client(SetBool, f'{NODE}/enable')
         self.param_client = node.create_client(SetParameters, f'{NODE}/set_parameters')
@@ -69,6 +70,18 @@ class Probe:
             stamps.append(self.stamp_ns)
             time.sleep(PERIOD)   # pacing of the stream, not a wait for a result
         return stamps
+
+    def connect(self):
+        """Match both topics, then send zero wrenches until one is answered: from then on
+        the controller's publisher knows our subscription too (matching is per endpoint, so
+        our side seeing it says nothing of its side), and no twist is lost to discovery."""
+        assert self.tn.wait_matched(self.publisher, self.twist_subscription)
+        for _ in range(50):
+            stamp = self.stream([0.0, 0.0, 0.0], 1)[0]
+            if self.tn.wait_until(lambda: any(stamp_to_ns(m.header.stamp) == stamp  # noqa: B023
+                                              for _, m in list(self.twists)), 0.2):
+                return
+        raise AssertionError('the controller never answered a wrench')
 
     def replies(self, stamps: list[int], timeout=10.0) -> list[TwistStamped]:
         """The twists that carry these stamps, in order; every one must arrive."""
@@ -110,7 +123,7 @@ def controller():
         with TestNode('controller_probe') as tn:
             probe = Probe(tn)
             probe.proc = proc
-            assert tn.wait_until(lambda: probe.publisher.get_subscription_count() > 0, 15.0)
+            probe.connect()
             yield probe
         assert proc.stop() == 0, proc.text()
 
@@ -131,7 +144,7 @@ def test_starts_disabled_one_twist_per_wrench_with_its_stamp_frame_and_rotation(
         assert proc.wait_for_output('compliance controller ready'), proc.text()
         with TestNode('fresh_probe') as tn:
             probe = Probe(tn)
-            assert tn.wait_until(lambda: probe.publisher.get_subscription_count() > 0, 15.0)
+            probe.connect()
             stamps = probe.stream([5.0, 0.0, 0.6], 30)
             replies = probe.replies(stamps)
             assert [stamp_to_ns(m.header.stamp) for m in replies] == stamps

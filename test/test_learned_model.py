@@ -64,6 +64,21 @@ def test_loaded_model_predicts_like_the_trained_one_offline_and_online(hybrid_fi
     assert grasping.sum() > 1500 and not np.abs(offline[~grasping]).any()   # zero outside a grasp
 
 
+@pytest.mark.parametrize('method, regressor', [('hybrid', 'forest'), ('hybrid', 'svr'), ('learned', 'linear')])
+def test_every_kind_of_model_file_runs_like_the_trained_model(method, regressor, tmp_path):
+    recordings = load_recordings([REAL_BAGS / 'interY2', REAL_BAGS / 'interT3'], FOUR)
+    trained = fit(recordings, FOUR, method, regressor)
+    path = save_model(tmp_path / f'{method}_{regressor}.npz', trained)
+    loaded = load_model(path, FOUR)
+    assert loaded.header['regressor'] == trained.regressor_kind and trained.training['regressor'] == regressor
+    assert (loaded.linear is not None) == (method == 'hybrid' or regressor == 'linear')
+    joints = estimate_bag(REAL_BAGS / 'interZ1', FOUR).bag.joints
+    offline = loaded.predict_batch(joints)
+    np.testing.assert_array_equal(offline, trained.predict_batch(joints))
+    stream = loaded.stream()
+    np.testing.assert_allclose([stream.step(sample) for sample in joints], offline, rtol=0, atol=1e-9)
+
+
 def test_a_model_for_another_gripper_or_layout_is_refused(hybrid_file, tmp_path):
     path, _ = hybrid_file
     with pytest.raises(ModelFileError, match="made for gripper 'taislab_4f_compliant', not 'uma_2f_rigid'"):

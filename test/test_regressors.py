@@ -7,6 +7,7 @@ from sklearn.svm import SVR
 from sklearn.linear_model import Ridge
 
 from force_estimator.regressors import ForestArrays, LinearArrays, SVRArrays
+from force_estimator.training import fit_linear
 
 RNG = np.random.default_rng(3)
 X = RNG.normal(size=(3000, 8))
@@ -44,9 +45,22 @@ def test_linear_arrays_predict_what_sklearn_predicts_on_their_columns():
     columns = [1, 4, 6]
     scaler = StandardScaler().fit(X[:, columns])
     ridges = [Ridge(alpha=10.0).fit(scaler.transform(X[:, columns]), Y[:, k]) for k in range(3)]
-    arrays = LinearArrays.from_sklearn(columns, scaler, ridges)
+    arrays = LinearArrays(np.array(columns), scaler.mean_, scaler.scale_,
+                          np.stack([r.coef_ for r in ridges]), np.array([r.intercept_ for r in ridges]))
     reference = np.stack([r.predict(scaler.transform(TEST[:, columns])) for r in ridges], axis=1)
     np.testing.assert_allclose(arrays.predict(TEST), reference, rtol=0, atol=1e-9)
     np.testing.assert_allclose([arrays.predict_one(x) for x in TEST], reference, rtol=0, atol=1e-9)
     again = LinearArrays.from_arrays(arrays.to_arrays('l_'), 'l_')
     np.testing.assert_array_equal(again.predict(TEST), arrays.predict(TEST))
+
+
+def test_fit_linear_gives_each_output_only_its_own_inputs():
+    groups = np.repeat(np.arange(3), 1000)
+    linear, alphas = fit_linear(X, Y, groups, [[0, 1, 2], [3], [4, 5]])
+    assert linear.columns.tolist() == [0, 1, 2, 3, 4, 5] and len(alphas) == 3
+    used = linear.coef != 0
+    assert used.tolist() == [[True] * 3 + [False] * 3, [False] * 3 + [True, False, False],
+                             [False] * 4 + [True, True]]
+    # y0 = sin(x0) + x1·x2: its best linear fit is about 0.61·x0 (E[x·sin x] = e^(-1/2) for a
+    # standard normal), nothing on x1, x2: within a few standard errors (~0.02 for 3000 samples).
+    np.testing.assert_allclose(linear.coef[0, :3] / linear.x_scale[:3], [np.exp(-0.5), 0, 0], atol=0.08)
