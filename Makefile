@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 
-.PHONY: venv test demo bench clean
+.PHONY: venv test demo bench models clean
 
 venv: $(STAMP)
 
@@ -29,6 +29,11 @@ demo: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m bench
+
+# The hybrid model shipped for the 4-finger gripper, trained on every real recording.
+models: $(STAMP)
+	$(VENV)/bin/phri train --gripper taislab_4f_compliant --method hybrid \
+		--output models/taislab_4f_compliant_hybrid.npz bags/real/*/
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

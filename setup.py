@@ -19,6 +19,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/grippers', glob('config/grippers/*.yaml')),
+        (f'share/{PACKAGE}/models', glob('models/*.npz')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

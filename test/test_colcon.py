@@ -49,3 +49,15 @@ def test_installed_node_starts_and_stops_cleanly(installed, executable, ready):
         share = installed / 'share' / 'phri_gripper'
         assert f'description {share}/config/grippers/taislab_4f_compliant.yaml' in node.text()
     assert 'Traceback' not in node.text(), node.text()
+
+
+def test_the_installed_estimator_runs_the_shipped_hybrid_model(installed):
+    site = next((installed / 'lib').glob('python3*/site-packages'))
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(installed), PYTHONPATH=str(site))
+    model = installed / 'share' / 'phri_gripper' / 'models' / 'taislab_4f_compliant_hybrid.npz'
+    assert model.exists()
+    node = NodeProcess(None, {'method': 'hybrid', 'model_path': str(model)},
+                       executable=installed / 'lib' / 'phri_gripper' / 'force_estimator', env=env)
+    started = node.wait_for_output('by the hybrid method', timeout=30)
+    assert node.stop() == 0 and started, node.text()
+    assert 'Traceback' not in node.text(), node.text()

@@ -79,6 +79,17 @@ def test_every_kind_of_model_file_runs_like_the_trained_model(method, regressor,
     np.testing.assert_allclose([stream.step(sample) for sample in joints], offline, rtol=0, atol=1e-9)
 
 
+def test_the_shipped_hybrid_is_what_make_models_trains_from_the_real_recordings():
+    shipped = load_model(REPO / 'models' / 'taislab_4f_compliant_hybrid.npz', FOUR)
+    recordings = load_recordings(sorted(REAL_BAGS.glob('*/')), FOUR)
+    assert shipped.header['training']['recordings'] == [r.name for r in recordings]
+    fresh = fit(recordings, FOUR, 'hybrid')
+    assert shipped.regressor_kind == fresh.regressor_kind == 'linear'
+    # Same recordings, same code: the same model, up to the last bits of the linear algebra.
+    joints = recordings[0].joints
+    np.testing.assert_allclose(shipped.predict_batch(joints), fresh.predict_batch(joints), rtol=0, atol=1e-9)
+
+
 def test_a_model_for_another_gripper_or_layout_is_refused(hybrid_file, tmp_path):
     path, _ = hybrid_file
     with pytest.raises(ModelFileError, match="made for gripper 'taislab_4f_compliant', not 'uma_2f_rigid'"):
