@@ -5,6 +5,7 @@ the user can fix (a bag without the topic, a gripper that does not fit) print on
 and exit 2, never a traceback.
 """
 import argparse
+import os
 import sys
 
 import numpy as np
@@ -40,13 +41,13 @@ def cmd_estimate(args) -> int:
     return 0
 
 
-def format_table(rows) -> str:
+def format_table(rows, width: int = 24) -> str:
     """rows: [(label, {axis: AxisMetrics})] -> an aligned text table."""
-    header = f'{"estimate":<24}{"axis":<10}{"unit":<5}{"RMSE":>9}{"MAE":>9}{"r":>8}{"samples":>9}'
+    header = f'{"estimate":<{width}}{"axis":<10}{"unit":<5}{"RMSE":>9}{"MAE":>9}{"r":>8}{"samples":>9}'
     lines = [header, '-' * len(header)]
     for label, metrics in rows:
         for axis, m in metrics.items():
-            lines.append(f'{label:<24}{axis:<10}{UNITS[axis]:<5}{m.rmse:>9.3f}{m.mae:>9.3f}'
+            lines.append(f'{label:<{width}}{axis:<10}{UNITS[axis]:<5}{m.rmse:>9.3f}{m.mae:>9.3f}'
                          f'{m.correlation:>8.3f}{m.samples:>9d}')
     return '\n'.join(lines)
 
@@ -91,10 +92,11 @@ def cmd_evaluate(args) -> int:
             counts = f'{int(result.valid.sum())} estimated'
         estimates, truth = evaluate_rows(bag, estimate, label)
         print(f'\n{path} ({len(bag.stamps_ns)} samples, {counts})')
-        print(format_table([(name, wrench_metrics(e, truth)) for name, e in estimates.items()]))
+        width = max(26, *(len(name) + 2 for name in estimates))
+        print(format_table([(name, wrench_metrics(e, truth)) for name, e in estimates.items()], width))
         print(INTENT_HEADING)
         for name, e in estimates.items():
-            print(intent_line(name, e, truth))
+            print(intent_line(name, e, truth, width))
         if args.plot:
             from .plotting import plot_wrenches
             t = (bag.stamps_ns - bag.stamps_ns[0]) * 1e-9
@@ -185,6 +187,11 @@ def main(argv=None) -> int:
     except USER_ERRORS as exc:
         print(f'phri {args.command}: error: {exc}', file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader went away (`phri evaluate ... | head`): stop quietly, as the Python
+        # documentation recommends (stdout pointed at devnull so its final flush is silent).
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == '__main__':

@@ -40,9 +40,9 @@ INTENT_HEADING = ('user intent (samples with |F| > 2 N in the X-Z plane): binary
                   'four directions, continuous angle and magnitude error')
 
 
-def intent_line(label: str, estimate: np.ndarray, truth: np.ndarray) -> str:
+def intent_line(label: str, estimate: np.ndarray, truth: np.ndarray, width: int = 26) -> str:
     """One row of the 2020 paper's Table 3 for an (n, 3) estimate against ground truth."""
     s = intent_scores(estimate, truth)
-    return (f'{label:<26}binary {100 * s.binary_accuracy:5.1f} %   4-way {100 * s.four_way_accuracy:5.1f} %'
+    return (f'{label:<{width}}binary {100 * s.binary_accuracy:5.1f} %   4-way {100 * s.four_way_accuracy:5.1f} %'
             f'   angle {s.angle_error_deg:5.1f} deg   magnitude {s.magnitude_error_n:5.2f} N '
             f'({s.magnitude_error_n / KGF:.2f} kgf)   n={s.samples}')
