@@ -7,3 +7,13 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(10
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 os.environ.setdefault('PYTHONUNBUFFERED', '1')
+
+
+import pytest  # noqa: E402  (after the environment above, which must come first)
+
+
+@pytest.fixture(scope='module')
+def frame_device(tmp_path_factory):
+    """The C reference device of phri_frame_v1, compiled with the sanitizers."""
+    from gripper_driver.emulators import build_frame_device
+    return build_frame_device(tmp_path_factory.mktemp('phri_frame'), sanitize=True)

@@ -6,9 +6,9 @@ import time
 import pytest
 
 from .driver_oracle import device_log, frame_expected, v8_expected
+from .pty_devices import running_frame_device
 from gripper_driver.backend import OK, GraspCommand
-from gripper_driver.emulators import (PtyPort, V8Emulator, build_frame_device, start_frame_device,
-                                      v8_degrees_from_bag)
+from gripper_driver.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
 from gripper_driver.link import CONNECTED, SILENT, WAITING
 from gripper_driver.serial_backend import SerialBackend
 from msg_conventions.joints import JointLayout
@@ -120,11 +120,6 @@ def test_v8_faults_pulled_cable_and_silence(tmp_path, degrees):
     assert emulator.commands[-1] == b'0,0,0,0\n'      # stop() left the servos at zero PWM
 
 
-@pytest.fixture(scope='module')
-def frame_device(tmp_path_factory):
-    return build_frame_device(tmp_path_factory.mktemp('phri_frame'), sanitize=True)
-
-
 def frame_backend(path, recorder, grasp=GraspCommand()):
     backend = SerialBackend('phri_frame_v1', 4, str(path), 0, grasp, logger=recorder,
                             heartbeat_timeout=0.3, reconnect_period=0.1)
@@ -134,22 +129,18 @@ def frame_backend(path, recorder, grasp=GraspCommand()):
 
 def test_c_device_agrees_and_every_corruption_is_dropped(tmp_path, frame_device):
     path, log = tmp_path / 'ttyFrame', tmp_path / 'device.log'
-    port = PtyPort(path)
-    device = start_frame_device(frame_device, port, '--rate', 500, '--log', log, '--corrupt-every', 5,
-                                '--garbage-every', 7, '--fault-every', 11)
     recorder = Recorder()
-    backend = frame_backend(path, recorder, GraspCommand(close_mode='current', close_current=0.35))
-    try:
-        assert wait_for(lambda: len(recorder.samples) >= 400, 20)
-        assert backend.grip(True).startswith('sent')
-        assert wait_for(lambda: any(s.current is not None and s.current[0] == pytest.approx(0.35)
-                                    for s in recorder.samples[-20:]))
-    finally:
-        backend.stop()
-        time.sleep(0.1)
-        device.terminate()
-        assert device.wait(10) == 0, 'the C device failed (sanitizer report on stderr)'
-        port.close()
+    with running_frame_device(frame_device, path, '--rate', 500, '--log', log, '--corrupt-every', 5,
+                              '--garbage-every', 7, '--fault-every', 11):
+        backend = frame_backend(path, recorder, GraspCommand(close_mode='current', close_current=0.35))
+        try:
+            assert wait_for(lambda: len(recorder.samples) >= 400, 20)
+            assert backend.grip(True).startswith('sent')
+            assert wait_for(lambda: any(s.current is not None and s.current[0] == pytest.approx(0.35)
+                                        for s in recorder.samples[-20:]))
+        finally:
+            backend.stop()
+            time.sleep(0.1)
     sent, bad, commands, _ = device_log(log)
     good = {}
     for fields in sent.values():
@@ -169,11 +160,9 @@ def test_c_device_agrees_and_every_corruption_is_dropped(tmp_path, frame_device)
 
 def test_c_device_relaxes_when_the_host_goes_silent(tmp_path, frame_device):
     path, log = tmp_path / 'ttyFrame', tmp_path / 'device.log'
-    port = PtyPort(path)
-    device = start_frame_device(frame_device, port, '--rate', 200, '--log', log)
     recorder = Recorder()
-    backend = frame_backend(path, recorder)
-    try:
+    with running_frame_device(frame_device, path, '--rate', 200, '--log', log):
+        backend = frame_backend(path, recorder)
         assert wait_for(lambda: len(recorder.samples) >= 20)
         level, summary, values = backend.diagnostics()
         assert (level, summary) == (OK, "connected"), {k: v for k, v in values.items() if "drop" in k or "error" in k}
@@ -187,7 +176,3 @@ def test_c_device_relaxes_when_the_host_goes_silent(tmp_path, frame_device):
         assert [c[3:7] for c in closes] == [[2800] * 4]
         backend.link.stop()            # the host dies: no relax, no more heartbeats
         assert wait_for(lambda: device_log(log)[3] == 1, 3.0)
-    finally:
-        device.terminate()
-        assert device.wait(10) == 0, 'the C device failed (sanitizer report on stderr)'
-        port.close()

@@ -9,8 +9,8 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from .driver_oracle import device_log, frame_expected, v8_expected
-from gripper_driver.emulators import (PtyPort, V8Emulator, build_frame_device, start_frame_device,
-                                      v8_degrees_from_bag)
+from .pty_devices import running_frame_device
+from gripper_driver.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
 from msg_conventions import names
 from msg_conventions.ros import contract_qos, stamp_to_ns
 from . import rosutil
@@ -96,26 +96,15 @@ def test_v8_node_publishes_what_the_firmware_sent_and_survives_a_pulled_cable(tm
         assert key in report, key
 
 
-@pytest.fixture(scope='module')
-def frame_device(tmp_path_factory):
-    return build_frame_device(tmp_path_factory.mktemp('phri_frame'), sanitize=True)
-
-
 def test_frame_node_publishes_actuator_topics_with_the_sample_stamp(tmp_path, frame_device):
     path, log = tmp_path / 'ttyFrame', tmp_path / 'device.log'
-    port = PtyPort(path)
-    device = start_frame_device(frame_device, port, '--rate', 200, '--log', log, '--corrupt-every', 9)
-    try:
+    with running_frame_device(frame_device, path, '--rate', 200, '--log', log, '--corrupt-every', 9):
         with Probe() as probe, NodeProcess(DRIVER, {'protocol': 'phri_frame_v1', 'port': str(path)}) as driver:
             assert probe.wait_until(lambda: len(probe.pwm) >= 100, 20), driver.text()
             assert probe.grip(True).success
             assert probe.wait_until(lambda: probe.pwm[-1].effort[0] == pytest.approx(0.28), 5)
             assert driver.stop() == 0, driver.text()
         time.sleep(0.2)
-    finally:
-        device.terminate()
-        assert device.wait(10) == 0, 'the C device failed (sanitizer report on stderr)'
-        port.close()
     sent, bad, commands, _ = device_log(log)
     assert bad
     expected = {frame_expected(f)[0]: frame_expected(f) for f in sent.values()}
@@ -157,18 +146,12 @@ def test_rigid_two_finger_gripper_gets_theta1_from_the_five_bar(tmp_path, frame_
     from force_estimator.kinematics import five_bar_theta1
     geometry = load_description('uma_2f_rigid').geometry
     path, log = tmp_path / 'ttyFrame', tmp_path / 'device.log'
-    port = PtyPort(path)
-    device = start_frame_device(frame_device, port, '--rate', 100, '--fingers', 2, '--no-proximal', 1,
-                                '--log', log)
-    try:
+    with running_frame_device(frame_device, path, '--rate', 100, '--fingers', 2, '--no-proximal', 1,
+                              '--log', log):
         with Probe() as probe, NodeProcess(DRIVER, {'protocol': 'phri_frame_v1', 'port': str(path),
                                                     'gripper': 'uma_2f_rigid'}) as driver:
             assert probe.wait_until(lambda: len(probe.joint_states) >= 20, 20), driver.text()
             assert driver.stop() == 0
-    finally:
-        device.terminate()
-        assert device.wait(10) == 0, 'the C device failed (sanitizer report on stderr)'
-        port.close()
     sent, _, _, _ = device_log(log)
     measured = {}
     for fields in sent.values():
