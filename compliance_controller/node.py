@@ -17,7 +17,7 @@ from rclpy.node import Node
 from std_srvs.srv import SetBool
 
 from msg_conventions import names
-from msg_conventions.ros import contract_qos, run_node, stamp_to_ns
+from msg_conventions.ros import RateMeter, contract_qos, run_node, stamp_to_ns
 
 from .law import AXES, AXIS_RANGES, RANGES, ComplianceLaw, ComplianceParams, ParameterError, axis_range
 from .safety import LATCHING, SAFETY_RANGES, STOP_REASONS, SafetyLimits, Supervisor
@@ -98,7 +98,7 @@ class ComplianceControllerNode(Node):
         self.received = 0
         self.published = 0
         self._logged_causes: set[str] = set()
-        self._last_report = (time.monotonic(), 0)
+        self._rate = RateMeter()
         self.get_logger().info(
             f'compliance controller ready, disabled (call ~/enable): axes '
             f'{[a for a, on in zip(AXES, params.enabled) if on]}, twist frame {self.frame_id}, '
@@ -178,9 +178,7 @@ class ComplianceControllerNode(Node):
 
     def publish_diagnostics(self):
         now = time.monotonic()
-        then, count = self._last_report
-        rate = (self.received - count) / max(now - then, 1e-9)
-        self._last_report = (now, self.received)
+        rate = self._rate.rate(self.received, now)
         sv = self.supervisor
         state = sv.state
         status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: compliance',

@@ -13,7 +13,7 @@ from std_srvs.srv import Trigger
 from msg_conventions import names
 from msg_conventions.joints import JointError, JointLayout
 from msg_conventions.pairing import StampPairer
-from msg_conventions.ros import contract_qos, run_node, stamp_to_ns, wrench_msg
+from msg_conventions.ros import RateMeter, contract_qos, run_node, stamp_to_ns, wrench_msg
 
 from .description import DescriptionError, load_description
 from .estimator import EstimatorError, METHODS, SampleRejected, WrenchEstimator, make_model
@@ -61,7 +61,7 @@ class ForceEstimatorNode(Node):
         self.published = 0
         self.last_error = ''
         self._logged_causes: set[str] = set()
-        self._last_report = (time.monotonic(), 0)
+        self._rate = RateMeter()
         self._last_sample_time = None
         self.get_logger().info(
             f'estimating the interaction wrench of {self.description.name} '
@@ -118,9 +118,7 @@ class ForceEstimatorNode(Node):
 
     def publish_diagnostics(self):
         now = time.monotonic()
-        then, count = self._last_report
-        rate = (self.received - count) / max(now - then, 1e-9)
-        self._last_report = (now, self.received)
+        rate = self._rate.rate(self.received, now)
         status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: estimation',
                                   hardware_id=self.description.name)
         age = None if self._last_sample_time is None else now - self._last_sample_time

@@ -37,7 +37,7 @@ from std_srvs.srv import SetBool
 
 from force_estimator.description import DescriptionError, load_description
 from msg_conventions import names
-from msg_conventions.ros import contract_qos, ns_to_stamp, run_node, wrench_msg
+from msg_conventions.ros import RateMeter, contract_qos, ns_to_stamp, run_node, wrench_msg
 
 from .backend import WARN, BackendError, GraspCommand, Sample
 from .joints import JointCompleter
@@ -112,7 +112,7 @@ class GripperDriverNode(Node):
         self.dropped: dict[str, int] = {}
         self.last_error = ''
         self._last_sample_time = None
-        self._last_report = (time.monotonic(), 0)
+        self._rate = RateMeter()
 
         backend_name = self.param('backend') or ('serial' if self.param('port') else 'sim')
         if backend_name == 'serial' and not self.param('port'):
@@ -186,9 +186,7 @@ class GripperDriverNode(Node):
 
     def publish_diagnostics(self):
         now = time.monotonic()
-        then, count = self._last_report
-        rate = (self.published - count) / max(now - then, 1e-9)
-        self._last_report = (now, self.published)
+        rate = self._rate.rate(self.published, now)
         level, summary, backend_values = self.backend.diagnostics()
         age = None if self._last_sample_time is None else now - self._last_sample_time
         if age is None or age > 1.0:

@@ -1,4 +1,7 @@
-"""The contract's ROS-side pieces: QoS profile, stamps, message construction."""
+"""The contract's ROS-side pieces: QoS profile, stamps, message construction, and what every
+node shares (`run_node`, the diagnostics' `RateMeter`)."""
+import time
+
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -12,6 +15,18 @@ def contract_qos() -> QoSProfile:
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.VOLATILE,
     )
+
+
+class RateMeter:
+    """Messages per second between two diagnostics reports, from a running count."""
+
+    def __init__(self):
+        self._then, self._count = time.monotonic(), 0
+
+    def rate(self, count: int, now: float) -> float:
+        rate = (count - self._count) / max(now - self._then, 1e-9)
+        self._then, self._count = now, count
+        return rate
 
 
 def stamp_to_ns(stamp) -> int:
