@@ -19,7 +19,7 @@ from force_estimator.analytical import AnalyticalModel
 from force_estimator.description import load_description
 from force_estimator.training import REGRESSOR_KINDS, fit, load_recordings
 from msg_conventions.names import WRENCH_AXES
-from phri_tools.bagio import TYPESTORE, _open, _stamp_ns
+from phri_tools.bagio import header_stamp_ns, read_topics
 
 from .common import write_results
 
@@ -63,18 +63,9 @@ def training_error(recordings, description):
 def arm_motion(path, stamps_ns):
     """The arm's lateral position, velocity, acceleration and yaw rate and its derivative,
     interpolated at the gripper's samples."""
-    reader = _open(path)
-    pose, twist = [], []
-    try:
-        for conn, _, raw in reader.messages():
-            if conn.topic == '/arm/ee_pose':
-                m = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-                pose.append((_stamp_ns(m), m.pose.position.y))
-            elif conn.topic == '/arm/ee_twist':
-                m = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-                twist.append((_stamp_ns(m), m.twist.angular.z))
-    finally:
-        reader.close()
+    _, rows = read_topics(path, lambda topic, _: topic in ('/arm/ee_pose', '/arm/ee_twist'))
+    pose = [(header_stamp_ns(m), m.pose.position.y) for _, m in rows['/arm/ee_pose']]
+    twist = [(header_stamp_ns(m), m.twist.angular.z) for _, m in rows.get('/arm/ee_twist', [])]
     t = stamps_ns * 1e-9
     pose = np.array(pose)
     y = np.interp(t, pose[:, 0] * 1e-9, pose[:, 1])

@@ -180,10 +180,10 @@ def load_model(path, description: GripperDescription) -> LearnedModel:
         else:
             regressors = [SVRArrays.from_arrays(arrays, f'svr_{axis}_') for axis in header['outputs']]
         linear = LinearArrays.from_arrays(arrays, 'linear_') if header.get('linear_stage') else None
-        if regressors is None and linear is None:
-            raise KeyError('linear_coef')
     except KeyError as exc:
         raise ModelFileError(f'{path}: incomplete model file, {exc} missing') from exc
+    if regressors is None and linear is None:
+        raise ModelFileError(f'{path}: a {kind!r} model file without its linear stage')
     if linear is not None and (linear.columns.max(initial=-1) >= len(header['features'])
                                or linear.coef.shape != (3, len(linear.columns))):
         raise ModelFileError(f'{path}: its linear stage does not fit its feature layout')

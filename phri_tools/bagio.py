@@ -74,7 +74,8 @@ def _open(path) -> Reader:
     return reader
 
 
-def _stamp_ns(msg) -> int:
+def header_stamp_ns(msg) -> int:
+    """A stamped message's header stamp in integer nanoseconds."""
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
@@ -82,23 +83,30 @@ def _wrench_row(msg):
     return (msg.wrench.force.x, msg.wrench.force.z, msg.wrench.torque.z)
 
 
-def read_gripper_bag(path, n_fingers: int, gripper_name: str = '') -> GripperBag:
-    """Read joint_states, actuator_* and every WrenchStamped topic of a gripper bag."""
+def read_topics(path, select) -> tuple[dict[str, str], dict[str, list]]:
+    """({every topic of the bag: its message type}, {topic: [(log time, message)]} of the
+    topics that `select(topic, msgtype)` picks), the messages deserialized in log order."""
     reader = _open(path)
     try:
-        topics = {c.topic: c for c in reader.connections}
-        js_topic = names.bag_topic(names.JOINT_STATES)
-        if js_topic not in topics:
-            raise BagError(f'{path}: no {js_topic} topic (the bag has {sorted(topics)})')
-        layout = JointLayout(n_fingers)
-        actuator_layout = JointLayout(n_fingers, required_roles=('actuator',))
-        wanted = {js_topic, names.bag_topic(names.ACTUATOR_CURRENT), names.bag_topic(names.ACTUATOR_PWM)}
-        wanted |= {t for t, c in topics.items() if c.msgtype == WRENCH_TYPE}
-        rows: dict[str, list] = {t: [] for t in wanted if t in topics}
-        for conn, log_time, raw in reader.messages(connections=[topics[t] for t in rows]):
+        chosen = [c for c in reader.connections if select(c.topic, c.msgtype)]
+        rows: dict[str, list] = {c.topic: [] for c in chosen}
+        # (An empty connection list would make rosbags read every message.)
+        for conn, log_time, raw in reader.messages(connections=chosen) if chosen else ():
             rows[conn.topic].append((log_time, TYPESTORE.deserialize_cdr(raw, conn.msgtype)))
+        return {c.topic: c.msgtype for c in reader.connections}, rows
     finally:
         reader.close()
+
+
+def read_gripper_bag(path, n_fingers: int, gripper_name: str = '') -> GripperBag:
+    """Read joint_states, actuator_* and every WrenchStamped topic of a gripper bag."""
+    js_topic = names.bag_topic(names.JOINT_STATES)
+    wanted = {js_topic, names.bag_topic(names.ACTUATOR_CURRENT), names.bag_topic(names.ACTUATOR_PWM)}
+    topics, rows = read_topics(path, lambda topic, msgtype: topic in wanted or msgtype == WRENCH_TYPE)
+    if js_topic not in topics:
+        raise BagError(f'{path}: no {js_topic} topic (the bag has {sorted(topics)})')
+    layout = JointLayout(n_fingers)
+    actuator_layout = JointLayout(n_fingers, required_roles=('actuator',))
 
     js = rows[js_topic]
     if not js:
@@ -116,13 +124,13 @@ def read_gripper_bag(path, n_fingers: int, gripper_name: str = '') -> GripperBag
         raise BagError(
             f'{path}: no joint_states sample fits gripper {gripper_name or f"of {n_fingers} fingers"}: '
             f'{first_error}')
-    stamps = np.array([_stamp_ns(m) for _, m in js], dtype=np.int64)
+    stamps = np.array([header_stamp_ns(m) for _, m in js], dtype=np.int64)
 
     def actuator(topic_name):
         topic = names.bag_topic(topic_name)
         if topic not in rows or not rows[topic]:
             return None
-        act_stamps = np.array([_stamp_ns(m) for _, m in rows[topic]], dtype=np.int64)
+        act_stamps = np.array([header_stamp_ns(m) for _, m in rows[topic]], dtype=np.int64)
         values = np.full((len(act_stamps), n_fingers), np.nan)
         for i, (_, msg) in enumerate(rows[topic]):
             try:
@@ -133,8 +141,8 @@ def read_gripper_bag(path, n_fingers: int, gripper_name: str = '') -> GripperBag
 
     wrenches = {}
     for topic, items in rows.items():
-        if topics[topic].msgtype == WRENCH_TYPE and items:
-            wrenches[topic] = (np.array([_stamp_ns(m) for _, m in items], dtype=np.int64),
+        if topics[topic] == WRENCH_TYPE and items:
+            wrenches[topic] = (np.array([header_stamp_ns(m) for _, m in items], dtype=np.int64),
                                np.array([_wrench_row(m) for _, m in items], dtype=float))
     return GripperBag(
         path=Path(path), stamps_ns=stamps,

@@ -35,6 +35,7 @@ def test_model_file_is_plain_arrays_with_a_json_header(hybrid_file):
     with np.load(path, allow_pickle=False) as data:        # loads without unpickling anything
         assert all(data[k].dtype != object for k in data.files)
         header = json.loads(str(data['header']))
+        linear_columns = data['linear_columns'].tolist()
     assert header['gripper'] == 'taislab_4f_compliant' and header['method'] == 'hybrid'
     start = header['features'].index('analytical_force_x')
     assert header['features'][start:start + 3] == ['analytical_force_x', 'analytical_force_z', 'analytical_torque_z']
@@ -42,13 +43,8 @@ def test_model_file_is_plain_arrays_with_a_json_header(hybrid_file):
     assert header['units']['torque_z'] == 'N·m' and 'scikit-learn' in header['libraries']
     assert header['training']['recordings'] == ['interY1', 'interT1']
     assert header['linear_stage'] is True
-    linear_inputs = [header['features'][j] for j in data_columns(path)]
+    linear_inputs = [header['features'][j] for j in linear_columns]
     assert linear_inputs and all(name.startswith('analytical_') for name in linear_inputs)
-
-
-def data_columns(path):
-    with np.load(path, allow_pickle=False) as data:
-        return data['linear_columns'].tolist()
 
 
 def test_loaded_model_predicts_like_the_trained_one_offline_and_online(hybrid_file):
