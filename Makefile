@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 
-.PHONY: venv test demo bench models clean
+.PHONY: venv test lint demo bench models clean
 
 venv: $(STAMP)
 
@@ -21,8 +21,11 @@ $(STAMP): requirements.lock setup.py setup.cfg
 	for exe in $(VENV)/lib/phri_gripper/*; do ln -sf "../lib/phri_gripper/$$(basename $$exe)" $(VENV)/bin/; done
 	touch $(STAMP)
 
-test: $(STAMP)
+test: lint
 	$(PY) -m pytest -q test
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
 
 demo: $(STAMP)
 	$(VENV)/bin/phri demo

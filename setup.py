@@ -10,6 +10,7 @@ setup(
     packages=find_packages(include=[
         'compliance_controller', 'compliance_controller.*',
         'msg_conventions', 'msg_conventions.*',
+        'gripper_model', 'gripper_model.*',
         'force_estimator', 'force_estimator.*',
         'phri_tools', 'phri_tools.*',
         'gripper_driver', 'gripper_driver.*',
@@ -20,6 +21,7 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/grippers', glob('config/grippers/*.yaml')),
         (f'share/{PACKAGE}/models', glob('models/*.npz')),
+        (f'share/{PACKAGE}/firmware/phri_frame', glob('firmware/phri_frame/*.[ch]')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 
 from force_estimator.analytical import AnalyticalModel
-from force_estimator.description import load_description
+from gripper_model.description import load_description
 from msg_conventions import names
 from phri_tools.metrics import axis_metrics
 from phri_tools.offline import estimate_bag
@@ -44,7 +44,8 @@ def main():
         alt = axis_metrics(tension.wrench(result.bag.joints)[:, axis], truth[:, axis])
         lines.append(
             f'| {bag_name} | {AXES[axis]} | {ours.rmse:.3f} | {theirs.rmse:.3f} | '
-            f'{ours.rmse / theirs.rmse:.2f} | {axis_metrics(result.wrench[:, axis], baseline[:, axis]).correlation:.4f} | '
+            f'{ours.rmse / theirs.rmse:.2f} | '
+            f'{axis_metrics(result.wrench[:, axis], baseline[:, axis]).correlation:.4f} | '
             f'{ours.correlation:.3f} | {gain:.4f} | {alt.rmse / theirs.rmse:.2f} |')
     write_results('accuracy', 'Analytical estimate on the real recordings', lines)
 

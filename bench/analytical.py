@@ -3,12 +3,12 @@
 The one-sample path is what the node runs per joint_states message: map the message's
 names onto the layout, validate, estimate, subtract the tare. The batch path is
 `WrenchEstimator.estimate_batch` over a whole recording, as `phri estimate` runs it.
-Aims (issue 2): at most 50 µs per sample one at a time, at least 200,000 samples/s in batch.
+Aims: at most 50 µs per sample one at a time, at least 200,000 samples/s in batch.
 """
 import numpy as np
 
-from force_estimator.description import load_description
 from force_estimator.estimator import WrenchEstimator, make_model
+from gripper_model.description import load_description
 from msg_conventions.joints import JointLayout
 from phri_tools.bagio import read_gripper_bag
 

@@ -16,10 +16,11 @@ import glob
 import numpy as np
 
 from force_estimator.analytical import AnalyticalModel
-from force_estimator.description import load_description
-from force_estimator.training import REGRESSOR_KINDS, fit, load_recordings
+from force_estimator.training import REGRESSOR_KINDS, fit
+from gripper_model.description import load_description
 from msg_conventions.names import WRENCH_AXES
 from phri_tools.bagio import header_stamp_ns, read_topics
+from phri_tools.recordings import load_recordings
 
 from .common import write_results
 

@@ -16,17 +16,15 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 
-from compliance_controller.closed_loop import ArmPersonLoop, PersonAxis, settling_time
 from compliance_controller.law import ComplianceParams
 from compliance_controller.safety import SafetyLimits, Supervisor
+from test.support.closed_loop import ArmPersonLoop, PersonAxis, settling_time
 
-from .common import write_results
+from .common import REPO, write_results
 
-REPO = Path(__file__).resolve().parent.parent
 SAMPLES = 3000     # 30 s at 100 Hz
 PERIOD = 0.01
 
@@ -167,7 +165,7 @@ def main():
         f'was published (stale timeout {limits.stale_timeout * 1e3:.0f} ms + 10 ms check period).  ',
         f'Arm-person loop over topics (lateral, 8 N start): force inside the deadband for good '
         f'after {settled_at:.2f} s; bound derived from the gains {bound:.2f} s.', '',
-        'For comparison (seed 003): a person adjusts grasp in ~70 ms; 750 ms was too slow.',
+        'For comparison (Wettels et al. 2009): a person adjusts grasp in ~70 ms; 750 ms was too slow.',
     ])
 
 

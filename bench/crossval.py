@@ -1,4 +1,4 @@
-"""Leave-one-recording-out comparison on the real recordings (issue 6's accuracy table):
+"""Leave-one-recording-out comparison on the real recordings (the learned estimators' accuracy table):
 `phri evaluate --cv --importance` over bags/real/*, captured into bench/results/crossval.md,
 then the hybrid with each regressor after its linear stage. Takes several minutes on 2 cores.
 """

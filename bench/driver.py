@@ -21,12 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from gripper_driver.emulators import PtyPort, v8_degrees_from_bag, v8_line
 from gripper_driver.protocols import make_protocol
 from gripper_driver.protocols.framed import FINGER, RawSample, encode_sample
+from phri_tools.emulators import PtyPort, v8_degrees_from_bag, v8_line
 
-REPO = Path(__file__).resolve().parent.parent
-RESULTS = REPO / 'bench' / 'results' / 'driver.md'
+from .common import REPO
+from .common import RESULTS as RESULTS_DIR
+
+RESULTS = RESULTS_DIR / 'driver.md'
 
 
 def throughput(data: bytes, protocol: str, chunk: int = 4096, repeat: int = 3):
@@ -101,13 +103,12 @@ def writer(master_fd: int, rate: float, count: int, out: str):
 
 def latency_figures(rate: float, seconds: float, depth: int):
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
     from msg_conventions.ros import contract_qos
-    sys.path.insert(0, str(REPO / 'test'))
-    from rosutil import NodeProcess
+    from test.support.rosutil import NodeProcess
 
     count = int(rate * seconds)
     with tempfile.TemporaryDirectory() as tmp:

@@ -5,7 +5,7 @@ Models are fitted here on the real recordings: the forest with the paper's 40 tr
 leaf 5; the SVR exactly as `phri train --regressor svr` fits force x (grid-searched on its
 evenly spaced samples). The SVR's one-sample cost is a matrix-vector product over its
 support vectors and their kernel's exp: bound by the model's size, not by call overhead.
-Aims (issue 6): at least 30x faster than scikit-learn, at most 100 µs per sample for the
+Aims: at least 30x faster than scikit-learn, at most 100 µs per sample for the
 hybrid in the node's path.
 """
 import glob
@@ -15,10 +15,11 @@ from sklearn.ensemble import RandomForestRegressor
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVR
 
-from force_estimator.description import load_description
 from force_estimator.estimator import WrenchEstimator
 from force_estimator.regressors import ForestArrays, SVRArrays
-from force_estimator.training import FOREST, SVR_SAMPLES, design, feature_spec, fit, load_recordings
+from force_estimator.training import FOREST, SVR_SAMPLES, design, feature_spec, fit
+from gripper_model.description import load_description
+from phri_tools.recordings import load_recordings
 
 from .common import best_per_call, write_results
 

@@ -18,14 +18,15 @@ from pathlib import Path
 
 import numpy as np
 
-from force_estimator.description import load_description
 from gripper_driver.sim import GraspSimulator, Realism
+from gripper_model.description import load_description
 from msg_conventions import names
 from phri_tools.metrics import wrench_metrics
 from phri_tools.offline import estimate_bag
 from phri_tools.plotting import plot_wrenches
 
-ROOT = Path(__file__).resolve().parent.parent
+from .common import REPO
+
 RATE = 100.0
 
 
@@ -50,7 +51,8 @@ def speed_table(seconds: float):
         for realism in (Realism.ideal(), Realism.full()):
             for profile in ('cross', 'twist' if gripper.startswith('taislab') else 'circle'):
                 rows.append(time_run(gripper, profile, realism, seconds))
-    lines = ['| gripper | profile | realism | samples | wall [s] | × real time (wall) | CPU [s] | × real time (CPU) | CPU ms / sample | Newton iterations / sample | first grasp settle [s] |',
+    lines = ['| gripper | profile | realism | samples | wall [s] | × real time (wall) | CPU [s] '
+             '| × real time (CPU) | CPU ms / sample | Newton iterations / sample | first grasp settle [s] |',
              '|---|---|---|---|---|---|---|---|---|---|---|']
     for r in rows:
         lines.append(f"| {r['gripper']} | {r['profile']} | {r['realism']} | {r['samples']} | {r['wall']:.2f} | "
@@ -66,7 +68,7 @@ def accuracy_table(figure_dir: Path):
     """Metrics rows for every 4-finger synthetic bag, and a plot of the PLOTTED ones."""
     description = load_description('taislab_4f_compliant')
     lines = ['| bag | axis | truth range | RMSE | MAE | r | RMSE / range |', '|---|---|---|---|---|---|---|']
-    for path in sorted((ROOT / 'bags' / 'synthetic').glob('taislab_4f_*')):
+    for path in sorted((REPO / 'bags' / 'synthetic').glob('taislab_4f_*')):
         result = estimate_bag(path, description)
         truth = result.bag.wrench_at_samples(names.bag_topic(names.GROUND_TRUTH_WRENCH))
         if path.name in PLOTTED:
@@ -96,8 +98,8 @@ def _grasp_statistics(paths, description):
 def realism_table():
     """The simulated grasp next to the real recordings' (4-finger gripper)."""
     description = load_description('taislab_4f_compliant')
-    real = sorted(p for p in (ROOT / 'bags' / 'real').iterdir() if p.is_dir())
-    synthetic = sorted((ROOT / 'bags' / 'synthetic').glob('taislab_4f_*_full'))
+    real = sorted(p for p in (REPO / 'bags' / 'real').iterdir() if p.is_dir())
+    synthetic = sorted((REPO / 'bags' / 'synthetic').glob('taislab_4f_*_full'))
     lines = ['| recordings | θa [°] | θ1 [°] | θ2 [°] | τa [N·m] |', '|---|---|---|---|---|']
     for label, paths in (('bags/real (9 bags)', real), (f'bags/synthetic full ({len(synthetic)} bags)', synthetic)):
         p5, p50, p95 = _grasp_statistics(paths, description)
@@ -110,7 +112,7 @@ def realism_table():
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=20.0, help='simulated seconds per run')
-    parser.add_argument('--output', default=str(ROOT / 'bench' / 'results' / 'sim.md'))
+    parser.add_argument('--output', default=str(REPO / 'bench' / 'results' / 'sim.md'))
     args = parser.parse_args(argv)
     load_before = os.getloadavg()[0]
     _, speed = speed_table(args.seconds)
@@ -118,8 +120,8 @@ def main(argv=None) -> int:
     figure_dir = Path(args.output).parent
     accuracy = accuracy_table(figure_dir)
     realism = realism_table()
-    cpu = next((l.split(':', 1)[1].strip() for l in Path('/proc/cpuinfo').read_text().splitlines()
-                if l.startswith('model name')), platform.processor())
+    cpu = next((line.split(':', 1)[1].strip() for line in Path('/proc/cpuinfo').read_text().splitlines()
+                if line.startswith('model name')), platform.processor())
     text = f"""# Grasp simulator benchmark
 
 Command: `.venv/bin/python -m bench.sim --seconds {args.seconds:g}`

@@ -6,7 +6,7 @@ the force. Per observable wrench axis a in (force_x, force_z, torque_z), in this
 
 1. first-order low-pass of cut-off f_c [Hz], exact discretisation
    y += (1 - exp(-2 pi f_c dt)) (u - y), ahead of the deadband so that estimator noise does
-   not chatter across the band's edge (seed 003's lesson: filter a noisy force, but keep the
+   not chatter across the band's edge (Wettels et al. 2009's lesson: filter a noisy force, but keep the
    lag far below the 70 ms a person reacts in; 5 Hz adds a 32 ms time constant).
 2. deadband d_a with release: an axis at rest starts to move only when the filtered
    component exceeds d_a (so nothing moves inside the deadband), and once moving it goes on
@@ -114,6 +114,7 @@ class ComplianceParams:
     commands 0.5 rad/s, the forces and torques of the paper's experiments. Deadbands just
     above the estimator's error (Fx RMSE 1.2 N, Tz RMSE 0.07 N m): 1.5 N and 0.1 N m.
     """
+
     enabled: tuple[bool, bool, bool] = (True, False, True)
     gain: tuple[float, float, float] = (0.02, 0.02, 0.5)
     deadband: tuple[float, float, float] = (1.5, 1.5, 0.1)

@@ -8,16 +8,14 @@ import sys
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
-from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
-                                SetParametersResult)
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from std_srvs.srv import SetBool
 
 from msg_conventions import names
-from msg_conventions.ros import RateMeter, contract_qos, run_node, stamp_to_ns
+from msg_conventions.ros import Health, RateMeter, contract_qos, run_node, stamp_to_ns
 
 from .law import AXES, AXIS_RANGES, RANGES, ComplianceLaw, ComplianceParams, ParameterError, axis_range
 from .safety import LATCHING, SAFETY_RANGES, STOP_REASONS, SafetyLimits, Supervisor
@@ -25,7 +23,7 @@ from .safety import LATCHING, SAFETY_RANGES, STOP_REASONS, SafetyLimits, Supervi
 STALE_CHECK_PERIOD = 0.01   # [s] the zero twist follows the staleness within this
 
 READ_ONLY = {
-    'gripper': ('taislab_4f_compliant', 'gripper description (accepted by every node; the '
+    'gripper': (names.DEFAULT_GRIPPER, 'gripper description (accepted by every node; the '
                 'controller itself needs no gripper geometry)'),
     'frame_id': (names.DEFAULT_FRAME, "frame_id of twist_cmd: the arm's command frame"),
     'command_frame_rpy': ([0.0, 0.0, 0.0], 'roll, pitch, yaw [rad] of the gripper frame in the '
@@ -92,12 +90,11 @@ class ComplianceControllerNode(Node):
         self.create_subscription(WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, contract_qos())
         self.create_service(SetBool, '~/enable', self.on_enable)
         self.create_timer(STALE_CHECK_PERIOD, self.on_stale_check)
-        self.diagnostics = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, 10)
-        self.create_timer(self.get_parameter('diagnostics_period').value, self.publish_diagnostics)
+        self.health = Health(self, 'compliance', self.get_parameter('diagnostics_period').value,
+                             self.report)
 
         self.received = 0
         self.published = 0
-        self._logged_causes: set[str] = set()
         self._rate = RateMeter()
         self.get_logger().info(
             f'compliance controller ready, disabled (call ~/enable): axes '
@@ -170,25 +167,20 @@ class ComplianceControllerNode(Node):
             self.get_logger().error(
                 f'stop ({reason}): wrench beyond the safety limit; publishing zero twists '
                 'until ~/enable true')
-        elif reason not in self._logged_causes:
-            self._logged_causes.add(reason)
-            self.get_logger().warning(
-                f'stop ({reason}): zero twist published; further stops of this kind are '
-                'counted in /diagnostics, not logged')
+        else:
+            self.health.log_first(reason, f'stop ({reason}): zero twist published')
 
-    def publish_diagnostics(self):
+    def report(self):
         now = time.monotonic()
         rate = self._rate.rate(self.received, now)
         sv = self.supervisor
         state = sv.state
-        status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: compliance',
-                                  hardware_id=self.get_parameter('gripper').value)
         if sv.latched:
-            status.level, status.message = DiagnosticStatus.ERROR, f'stopped: {state}, needs ~/enable'
+            level, message = names.ERROR, f'stopped: {state}, needs ~/enable'
         elif state == 'running':
-            status.level, status.message = DiagnosticStatus.OK, 'running'
+            level, message = names.OK, 'running'
         else:
-            status.level, status.message = DiagnosticStatus.WARN, f'stopped: {state}'
+            level, message = names.WARN, f'stopped: {state}'
         age = None if sv.last_receipt is None else now - sv.last_receipt
         values = {
             'state': state, 'enabled': sv.enabled, 'wrenches_received': self.received,
@@ -199,10 +191,7 @@ class ComplianceControllerNode(Node):
         }
         values.update({f'stops_{r}': sv.trips[r] for r in STOP_REASONS})
         values.update({f'zero_twists_{r}': sv.stops[r] for r in STOP_REASONS})
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics.publish(array)
+        return level, message, self.get_parameter('gripper').value, values
 
 
 def main(args=None) -> int:

@@ -68,6 +68,7 @@ ZERO_TWIST = np.zeros(6)
 @dataclass
 class Decision:
     """What to publish for one event: the twist, and why it is zero when it is stopped."""
+
     twist: np.ndarray
     stop_reason: str | None = None   # None: the law's command
     new_stop: bool = False           # this event started the stop (log it)

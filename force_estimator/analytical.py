@@ -26,13 +26,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .description import DescriptionError, GripperDescription
-from .kinematics import cross, finger_points, servo_axis
+from gripper_model.description import DescriptionError, GripperDescription
+from gripper_model.kinematics import cross, finger_points, servo_axis
 
 
 @dataclass(frozen=True)
 class FingerStatics:
     """Per-finger quantities, arrays of shape (..., n_fingers)."""
+
     return_spring_length: np.ndarray    # h [m]
     elastic_link_length: np.ndarray     # c [m]
     return_spring_force: np.ndarray     # f_S1 = k1 (l1 − h) [N]

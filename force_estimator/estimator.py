@@ -5,13 +5,14 @@ Offline, `estimate_batch` runs the model once over a whole recording; online,
 `estimate_one` runs its stream one sample at a time. Both give the same numbers.
 """
 from collections import Counter, deque
+from typing import Protocol
 
 import numpy as np
 
+from gripper_model.description import GripperDescription
 from msg_conventions.names import JOINT_ROLES
 
 from .analytical import AnalyticalModel
-from .description import GripperDescription
 from .learned import ModelFileError, load_model
 
 METHODS = ('analytical', 'learned', 'hybrid')
@@ -29,8 +30,30 @@ class SampleRejected(ValueError):
         self.cause = cause
 
 
+class WrenchStream(Protocol):
+    """A model's state for one stream of samples."""
+
+    def step(self, joints, current=None, pwm=None):
+        """The (3,) wrench of one sample (joints (n_fingers, len(joint_roles)))."""
+
+
+class WrenchModel(Protocol):
+    """What the estimator runs: the analytical model (`AnalyticalEstimate`) or a model file
+    (`learned.LearnedModel`). Offline and online give the same numbers."""
+
+    needs_actuators: bool            # reads servo current and PWM
+    joint_roles: tuple[str, ...]     # the joint columns it reads, of JOINT_ROLES
+
+    def predict_batch(self, joints, current=None, pwm=None):
+        """(n, 3) wrenches of a whole recording."""
+
+    def stream(self) -> WrenchStream:
+        """A fresh state for estimating one sample at a time."""
+
+
 class AnalyticalEstimate:
     """The analytical model behind the same interface as a learned one; it has no state."""
+
     needs_actuators = False
     joint_roles = JOINT_ROLES
 
@@ -47,7 +70,7 @@ class AnalyticalEstimate:
         return self.model.wrench(joints)
 
 
-def make_model(description: GripperDescription, method: str, model_path: str = ''):
+def make_model(description: GripperDescription, method: str, model_path: str = '') -> WrenchModel:
     if method not in METHODS:
         raise EstimatorError(f'unknown method {method!r}; expected one of {list(METHODS)}')
     if method == 'analytical':
@@ -66,7 +89,7 @@ def make_model(description: GripperDescription, method: str, model_path: str = '
 class WrenchEstimator:
     """Validates samples, estimates their wrench and applies the tare offset."""
 
-    def __init__(self, model, tare_window: int = 10):
+    def __init__(self, model: WrenchModel, tare_window: int = 10):
         self.model = model
         self.stream = model.stream()
         self.offset = np.zeros(3)
@@ -100,8 +123,11 @@ class WrenchEstimator:
         joints = np.asarray(joints, dtype=float)
         valid = self.valid_rows(joints, current, pwm)
         wrench = np.full((len(joints), 3), np.nan)
-        pick = (lambda a: None if a is None else np.asarray(a, float)[valid])
-        wrench[valid] = self.model.predict_batch(joints[valid], pick(current), pick(pwm)) - self.offset
+        def valid_rows_of(values):
+            return None if values is None else np.asarray(values, float)[valid]
+
+        wrench[valid] = (self.model.predict_batch(joints[valid], valid_rows_of(current), valid_rows_of(pwm))
+                         - self.offset)
         self.estimated += int(valid.sum())
         return wrench, valid
 

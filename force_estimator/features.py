@@ -6,8 +6,9 @@ the servo current and PWM where the gripper reports them, and for the hybrid the
 wrench and each finger's lateral and z force (`AnalyticalModel.wrench_and_finger_forces`),
 plus the analytical wrench's recent history: its exponential moving averages over the
 `history` time constants, and its departure from the first of them. (The fingers' friction
-and hysteresis make the estimate lag and hold; its history is what lets a correction see it.) Computed identically offline on a whole recording (`batch`) and online one sample at
-a time (`FeatureStream.step`): the same float operations in the same order.
+and hysteresis make the estimate lag and hold; its history is what lets a correction see it.)
+Computed identically offline on a whole recording (`batch`) and online one sample at a time
+(`FeatureStream.step`): the same float operations in the same order.
 
 The grasp reference: a grasp starts once every finger has touched the limb (θ2 at or above
 the contact threshold) for `settle` consecutive samples; the reference is the mean of those

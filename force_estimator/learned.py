@@ -17,14 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
+from gripper_model.description import GripperDescription
+from msg_conventions.names import WRENCH_UNITS
+
 from .analytical import AnalyticalModel
-from .description import GripperDescription
 from .features import FeatureSpec, FeatureStream, batch
 from .regressors import REGRESSORS, ForestArrays, LinearArrays, SVRArrays
 
 FORMAT = 'phri_gripper.model/1'
 LEARNED_METHODS = ('learned', 'hybrid')
-UNITS = {'force_x': 'N', 'force_z': 'N', 'torque_z': 'N·m', 'angle': 'rad', 'velocity': 'rad/s',
+UNITS = {**WRENCH_UNITS, 'angle': 'rad', 'velocity': 'rad/s',
          'acceleration': 'rad/s^2', 'current': 'A', 'pwm': 'duty ratio [-1, 1]'}
 
 

@@ -3,23 +3,22 @@ import sys
 import time
 from functools import partial
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
 from msg_conventions.joints import JointError, JointLayout
 from msg_conventions.pairing import StampPairer
-from msg_conventions.ros import RateMeter, contract_qos, run_node, stamp_to_ns, wrench_msg
+from msg_conventions.ros import Health, RateMeter, contract_qos, run_node, stamp_to_ns, wrench_msg
 
-from .description import DescriptionError, load_description
-from .estimator import EstimatorError, METHODS, SampleRejected, WrenchEstimator, make_model
+from .estimator import METHODS, EstimatorError, SampleRejected, WrenchEstimator, make_model
 
 PARAMETERS = {
-    'gripper': ('taislab_4f_compliant',
+    'gripper': (names.DEFAULT_GRIPPER,
                 'gripper description: a shipped name (taislab_4f_compliant, uma_2f_rigid) or a YAML path'),
     'method': ('analytical', f'estimation method, one of {list(METHODS)}'),
     'model_path': ('', 'trained model file from `phri train` (learned and hybrid methods)'),
@@ -54,13 +53,11 @@ class ForceEstimatorNode(Node):
             self.pairer = None
             self.create_subscription(JointState, names.JOINT_STATES, self.on_joint_state, contract_qos())
         self.create_service(Trigger, '~/tare', self.on_tare)
-        self.diagnostics = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, 10)
-        self.create_timer(param('diagnostics_period'), self.publish_diagnostics)
+        self.health = Health(self, 'estimation', param('diagnostics_period'), self.report)
 
         self.received = 0
         self.published = 0
         self.last_error = ''
-        self._logged_causes: set[str] = set()
         self._rate = RateMeter()
         self._last_sample_time = None
         self.get_logger().info(
@@ -98,11 +95,7 @@ class ForceEstimatorNode(Node):
     def drop(self, cause: str, detail: str, count: int = 1):
         self.estimator.reject(cause, count)
         self.last_error = detail
-        if cause not in self._logged_causes:
-            self._logged_causes.add(cause)
-            self.get_logger().warning(
-                f'dropping samples ({cause}): {detail}; further drops of this kind are '
-                'counted in /diagnostics, not logged')
+        self.health.log_first(cause, f'dropping samples ({cause}): {detail}')
 
     def on_tare(self, request, response):
         try:
@@ -116,18 +109,16 @@ class ForceEstimatorNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def publish_diagnostics(self):
+    def report(self):
         now = time.monotonic()
         rate = self._rate.rate(self.received, now)
-        status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: estimation',
-                                  hardware_id=self.description.name)
         age = None if self._last_sample_time is None else now - self._last_sample_time
         if age is None or age > 1.0:
-            status.level, status.message = DiagnosticStatus.WARN, 'no joint_states received lately'
+            level, message = names.WARN, 'no joint_states received lately'
         elif self.estimator.dropped:
-            status.level, status.message = DiagnosticStatus.WARN, 'estimating; some samples dropped'
+            level, message = names.WARN, 'estimating; some samples dropped'
         else:
-            status.level, status.message = DiagnosticStatus.OK, 'estimating'
+            level, message = names.OK, 'estimating'
         values = {
             'gripper': self.description.name, 'method': self.method,
             'samples_received': self.received, 'wrenches_published': self.published,
@@ -137,10 +128,7 @@ class ForceEstimatorNode(Node):
             'last_error': self.last_error,
         }
         values.update({f'dropped_{cause}': n for cause, n in sorted(self.estimator.dropped.items())})
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics.publish(array)
+        return level, message, self.description.name, values
 
 
 def main(args=None) -> int:

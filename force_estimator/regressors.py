@@ -18,6 +18,7 @@ class ForestArrays:
     A leaf points to itself with threshold +inf, so walking every tree of every output
     together for `depth` steps lands each on its leaf; an output is the mean of its trees.
     """
+
     feature: np.ndarray     # (n_nodes,) int
     threshold: np.ndarray   # (n_nodes,) float64
     left: np.ndarray        # (n_nodes,) int, global node index
@@ -63,7 +64,7 @@ class ForestArrays:
         return sums / self.trees_per_output
 
     def predict(self, x: np.ndarray) -> np.ndarray:
-        """x (n, n_features) -> (n, n_outputs). Features are compared as float32, as
+        """X (n, n_features) -> (n, n_outputs). Features are compared as float32, as
         scikit-learn's trees do."""
         x32 = np.asarray(x, dtype=np.float32).astype(np.float64).reshape(-1, np.shape(x)[-1])
         node = np.broadcast_to(self.roots, (len(x32), len(self.roots))).copy()
@@ -101,6 +102,7 @@ class ForestArrays:
 class SVRArrays:
     """ε-SVR with an RBF kernel on standardised inputs and targets:
     y = y_mean + y_scale * (Σ_i α_i exp(−γ ‖(x − μ)/σ − s_i‖²) + b)."""
+
     x_mean: np.ndarray
     x_scale: np.ndarray
     support_vectors: np.ndarray   # (n_sv, n_features), standardised
@@ -162,6 +164,7 @@ class SVRArrays:
 class LinearArrays:
     """Per output k: y_k = intercept_k + coef_k · (x[columns] − x_mean) / x_scale (a ridge
     regression per output; an output ignores a column where its coefficient is 0)."""
+
     columns: np.ndarray     # (n_in,) int, which features it reads
     x_mean: np.ndarray      # (n_in,)
     x_scale: np.ndarray     # (n_in,)
@@ -171,7 +174,7 @@ class LinearArrays:
     KIND = 'linear'
 
     def predict(self, x: np.ndarray) -> np.ndarray:
-        """x (n, n_features) -> (n, n_outputs)."""
+        """X (n, n_features) -> (n, n_outputs)."""
         z = (np.asarray(x, dtype=float)[..., self.columns] - self.x_mean) / self.x_scale
         return z @ self.coef.T + self.intercept
 

@@ -20,10 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from msg_conventions import names
+from gripper_model.description import GripperDescription
 
 from .analytical import AnalyticalModel
-from .description import GripperDescription
 from .features import FeatureSpec, batch
 from .learned import LearnedModel
 from .regressors import ForestArrays, LinearArrays, SVRArrays
@@ -55,20 +54,6 @@ class Recording:
     truth: np.ndarray               # (n, 3)
     baseline: np.ndarray | None     # (n, 3), the authors' live estimate where the bag has it
     stamps_ns: np.ndarray
-
-
-def load_recordings(paths, description: GripperDescription) -> list[Recording]:
-    from phri_tools.bagio import read_gripper_bag
-    out = []
-    for path in paths:
-        bag = read_gripper_bag(path, description.n_fingers, description.name)
-        truth = bag.wrench_at_samples(names.bag_topic(names.GROUND_TRUTH_WRENCH))
-        if truth is None:
-            raise TrainingError(f'{path}: no {names.bag_topic(names.GROUND_TRUTH_WRENCH)} to learn from')
-        out.append(Recording(str(path).rstrip('/').split('/')[-1], bag.joints, bag.actuator_current,
-                             bag.actuator_pwm, truth,
-                             bag.wrench_at_samples(names.bag_topic(names.BASELINE_WRENCH)), bag.stamps_ns))
-    return out
 
 
 def feature_spec(recordings: list[Recording], description: GripperDescription, method: str) -> FeatureSpec:

@@ -10,7 +10,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 # Diagnostic levels, the same numbers as diagnostic_msgs/DiagnosticStatus.
-OK, WARN, ERROR = 0, 1, 2
+from msg_conventions.names import ERROR, OK, WARN  # noqa: F401  (re-exported for the backends)
 
 
 class BackendError(RuntimeError):
@@ -31,6 +31,7 @@ class Sample:
     true_wrench  (3,) [Fx, Fz, Tz] the limb really exerts on the gripper, where the backend
                  knows it (the simulator), else None; published on ground_truth/wrench.
     """
+
     stamp_ns: int
     joints: np.ndarray
     current: np.ndarray | None = None
@@ -42,6 +43,7 @@ class Sample:
 @dataclass(frozen=True)
 class GraspCommand:
     """What ~/grip sends: close by goal PWM (duty ratio) or by a current limit [A]; open by PWM."""
+
     close_mode: str = 'pwm'          # 'pwm' or 'current'
     close_pwm: float = 0.28          # 250 of the XC430's 885: the constant PWM of Ruiz-Ruiz et al.
     close_current: float = 0.5

@@ -1,7 +1,7 @@
 """Completing a sample with the joints a gripper does not measure."""
 import numpy as np
 
-from force_estimator.kinematics import five_bar_theta1
+from gripper_model.kinematics import five_bar_theta1
 
 
 class JointCompleter:

@@ -12,8 +12,8 @@ Service ~/grip (std_srvs/SetBool): true closes with the configured grasp command
 opens. On shutdown the backend leaves the servos safe (relaxed / zero PWM).
 
 Backends. The `backend` parameter picks a factory from BACKENDS: a function
-`factory(node) -> Backend` that may read (or declare) parameters on the node and returns
-an object with the interface of `gripper_driver.backend.Backend`:
+`factory(description, parameters, grasp, logger, now_ns) -> Backend` that takes the node's
+parameter values as a plain dict and returns a `gripper_driver.backend.Backend`:
   start(on_sample)  begin delivering; on_sample(Sample) from any thread, once per sample,
                     Sample(stamp_ns, joints (n_fingers, 3) [θa, θ1, θ2] rad,
                     current (n_fingers,) A or None, pwm (n_fingers,) duty or None,
@@ -22,37 +22,36 @@ an object with the interface of `gripper_driver.backend.Backend`:
   grip(close)       -> message; raises BackendError if the command could not be sent
   diagnostics()     -> (level OK/WARN/ERROR, summary, {key: value})
 Factories raise BackendError for a configuration they cannot run; the node then logs a
-fatal line and exits with 1. A simulator registers itself as BACKENDS['sim'].
+fatal line and exits with 1.
 """
 import sys
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
-from force_estimator.description import DescriptionError, load_description
+from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
-from msg_conventions.ros import RateMeter, contract_qos, ns_to_stamp, run_node, wrench_msg
+from msg_conventions.ros import Health, RateMeter, contract_qos, ns_to_stamp, run_node, wrench_msg
 
 from .backend import WARN, BackendError, GraspCommand, Sample
 from .joints import JointCompleter
-from .protocols import PROTOCOL_NAMES
-from .serial_backend import SerialBackend
-from .sim_backend import sim_backend
+from .protocols import PROTOCOLS
+from .serial_backend import serial_backend
+from .sim_backend import SIM_PARAMETERS, sim_backend
 from .velocity import VelocityFilter
 
 PARAMETERS = {
     'backend': ('', 'where samples come from: serial (hardware on `port`) or sim (the grasp '
                     'simulator); empty: serial when a port is given, else sim'),
-    'protocol': ('taislab_v8', f'serial protocol, one of {list(PROTOCOL_NAMES)}'),
+    'protocol': ('taislab_v8', f'serial protocol, one of {list(PROTOCOLS)}'),
     'port': ('', 'serial port path, e.g. /dev/ttyACM0 (a missing port is retried until it appears)'),
     'baud': (0, "baud rate; 0 = the protocol's (taislab_v8 500000, phri_frame_v1 1000000)"),
-    'gripper': ('taislab_4f_compliant',
+    'gripper': (names.DEFAULT_GRIPPER,
                 'gripper description: a shipped name (taislab_4f_compliant, uma_2f_rigid) or a YAML path'),
     'frame_id': (names.DEFAULT_FRAME, 'frame_id of the published joint states'),
     'close_mode': ('pwm', '~/grip true closes by goal PWM (pwm) or by a current limit (current)'),
@@ -65,16 +64,8 @@ PARAMETERS = {
     'velocity_window': (3, 'moving-average size of the joint-velocity filter (samples)'),
     'velocity_max_gap': (0.1, 'a longer time step between samples restarts the velocity filter [s]'),
     'diagnostics_period': (1.0, 'seconds between /diagnostics reports'),
+    **SIM_PARAMETERS,
 }
-
-
-def serial_backend(node: 'GripperDriverNode') -> SerialBackend:
-    param = node.param
-    return SerialBackend(
-        param('protocol'), node.description.n_fingers, param('port'), param('baud'),
-        node.grasp, logger=node.get_logger(), now_ns=lambda: node.get_clock().now().nanoseconds,
-        heartbeat_timeout=param('heartbeat_timeout'),
-        reconnect_period=param('reconnect_period'), silence_timeout=param('silence_timeout'))
 
 
 BACKENDS = {'serial': serial_backend, 'sim': sim_backend}
@@ -105,8 +96,7 @@ class GripperDriverNode(Node):
         self.actuator_current = self.create_publisher(JointState, names.ACTUATOR_CURRENT, qos)
         self.actuator_pwm = self.create_publisher(JointState, names.ACTUATOR_PWM, qos)
         self.create_service(SetBool, '~/grip', self.on_grip)
-        self.diagnostics = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, 10)
-        self.create_timer(self.param('diagnostics_period'), self.publish_diagnostics)
+        self.health = Health(self, 'driver', self.param('diagnostics_period'), self.report)
 
         self.published = 0
         self.dropped: dict[str, int] = {}
@@ -120,7 +110,10 @@ class GripperDriverNode(Node):
         if backend_name not in BACKENDS:
             raise BackendError(f'unknown backend {backend_name!r}; expected one of {sorted(BACKENDS)}')
         self.backend_name = backend_name
-        self.backend = BACKENDS[backend_name](self)
+        values = {name: self.param(name) for name in PARAMETERS}
+        self.backend = BACKENDS[backend_name](
+            self.description, values, self.grasp, logger=self.get_logger(),
+            now_ns=lambda: self.get_clock().now().nanoseconds)
         self.ground_truth = (self.create_publisher(WrenchStamped, names.GROUND_TRUTH_WRENCH, qos)
                              if backend_name == 'sim' else None)
         self.backend.start(self.on_sample)
@@ -129,9 +122,6 @@ class GripperDriverNode(Node):
 
     def param(self, name):
         return self.get_parameter(name).value
-
-    def declare_sim_parameter(self, name, default, doc):
-        self.declare_parameter(name, default, ParameterDescriptor(description=doc, read_only=True))
 
     def on_sample(self, sample: Sample):
         """Called by the backend, from its own thread, once per sample."""
@@ -167,12 +157,8 @@ class GripperDriverNode(Node):
 
     def drop(self, cause: str, detail: str):
         self.last_error = detail
-        first = cause not in self.dropped
         self.dropped[cause] = self.dropped.get(cause, 0) + 1
-        if first:
-            self.get_logger().warning(
-                f'dropping samples ({cause}): {detail}; further drops of this kind are counted '
-                'in /diagnostics, not logged')
+        self.health.log_first(cause, f'dropping samples ({cause}): {detail}')
 
     def on_grip(self, request, response):
         try:
@@ -184,7 +170,7 @@ class GripperDriverNode(Node):
             self.get_logger().warning(f'~/grip {request.data} failed: {exc}')
         return response
 
-    def publish_diagnostics(self):
+    def report(self):
         now = time.monotonic()
         rate = self._rate.rate(self.published, now)
         level, summary, backend_values = self.backend.diagnostics()
@@ -199,12 +185,7 @@ class GripperDriverNode(Node):
         values.update({f'dropped_{cause}': n for cause, n in sorted(dict(self.dropped).items())})
         if self.last_error:
             values['last_node_error'] = self.last_error
-        status = DiagnosticStatus(level=bytes([level]), name=f'{self.get_fully_qualified_name()}: driver',
-                                  message=summary, hardware_id=self.description.name,
-                                  values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics.publish(array)
+        return level, summary, self.description.name, values
 
     def destroy_node(self):
         if self.backend is not None:

@@ -75,3 +75,11 @@ class SerialBackend:
         if faults:
             return WARN, f'connected; {faults} corrupt or lost samples since the last report', values
         return OK, 'connected', values
+
+
+def serial_backend(description, param: dict, grasp: GraspCommand, logger, now_ns) -> SerialBackend:
+    """The serial backend from the node's parameter values."""
+    return SerialBackend(
+        param['protocol'], description.n_fingers, param['port'], param['baud'], grasp,
+        logger=logger, now_ns=now_ns, heartbeat_timeout=param['heartbeat_timeout'],
+        reconnect_period=param['reconnect_period'], silence_timeout=param['silence_timeout'])

@@ -102,10 +102,9 @@ class SimBackend:
         }
 
 
-def sim_backend(node) -> SimBackend:
-    for name, (default, doc) in SIM_PARAMETERS.items():
-        node.declare_sim_parameter(name, default, doc)
-    param = node.param
-    return SimBackend(node.description, param('sim_profile'), param('sim_seed'), param('sim_realism'),
-                      float(param('sim_rate')), float(param('sim_profile_period')),
-                      now_ns=lambda: node.get_clock().now().nanoseconds, logger=node.get_logger())
+def sim_backend(description, param: dict, grasp, logger, now_ns) -> SimBackend:
+    """The simulator backend from the node's parameter values (`grasp` is the hardware's:
+    the simulated servos close by their own model)."""
+    return SimBackend(description, param['sim_profile'], param['sim_seed'], param['sim_realism'],
+                      float(param['sim_rate']), float(param['sim_profile_period']),
+                      now_ns=now_ns, logger=logger)

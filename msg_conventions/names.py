@@ -1,7 +1,9 @@
-"""Topic, frame and joint names of the contract (INTERFACE.md). No other module spells them."""
+"""Names and values of the interface contract (docs/interface.md): topics, frames, joints,
+wrench axes, the default gripper and the publishers' QoS. No other module spells them."""
 
 NAMESPACE = '/gripper'
 DEFAULT_FRAME = 'gripper_link'
+DEFAULT_GRIPPER = 'taislab_4f_compliant'
 
 JOINT_STATES = 'joint_states'
 ACTUATOR_CURRENT = 'actuator_current'
@@ -19,6 +21,15 @@ ACTUATOR, PROXIMAL, DISTAL = range(3)
 
 # The wrench components the gripper observes, in the order the core's arrays use.
 WRENCH_AXES = ('force_x', 'force_z', 'torque_z')
+WRENCH_UNITS = {'force_x': 'N', 'force_z': 'N', 'torque_z': 'N·m'}
+
+# Every publisher of the contract: RELIABLE, VOLATILE, KEEP_LAST of this depth, so both
+# reliable and best-effort subscribers match (msg_conventions.ros and phri_tools.bagio build
+# their QoS objects from it).
+QOS_DEPTH = 10
+
+# Levels of diagnostic_msgs/DiagnosticStatus.
+OK, WARN, ERROR = 0, 1, 2
 
 
 def bag_topic(relative_name: str) -> str:

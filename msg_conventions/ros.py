@@ -1,17 +1,21 @@
 """The contract's ROS-side pieces: QoS profile, stamps, message construction, and what every
-node shares (`run_node`, the diagnostics' `RateMeter`)."""
+node shares (`run_node`, `Health` for drops and /diagnostics, `RateMeter`)."""
 import time
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from . import names
+from .stamps import split_ns, to_ns
 
 
 def contract_qos() -> QoSProfile:
     """RELIABLE, VOLATILE, KEEP_LAST 10: both reliable and best-effort subscribers match."""
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=10,
+        depth=names.QOS_DEPTH,
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.VOLATILE,
     )
@@ -29,12 +33,44 @@ class RateMeter:
         return rate
 
 
+class Health:
+    """What every node reports: problems by cause, each cause logged once and then only
+    counted, and a /diagnostics status every `period` seconds.
+
+    `report()` -> (level, message, hardware_id, {key: value}); level is names.OK / WARN / ERROR.
+    """
+
+    def __init__(self, node, task: str, period: float, report):
+        self._node, self._report = node, report
+        self._name = f'{node.get_fully_qualified_name()}: {task}'
+        self._logged: set[str] = set()
+        self._publisher = node.create_publisher(DiagnosticArray, names.DIAGNOSTICS, 10)
+        node.create_timer(period, self.publish)
+
+    def log_first(self, cause: str, message: str) -> None:
+        """Warn with `message` the first time `cause` occurs; later ones are only counted."""
+        if cause not in self._logged:
+            self._logged.add(cause)
+            self._node.get_logger().warning(
+                f'{message}; further ones of this kind are counted in /diagnostics, not logged')
+
+    def publish(self) -> None:
+        level, message, hardware_id, values = self._report()
+        status = DiagnosticStatus(level=bytes([level]), name=self._name, message=message,
+                                  hardware_id=hardware_id,
+                                  values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self._node.get_clock().now().to_msg()
+        self._publisher.publish(array)
+
+
 def stamp_to_ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
+    return to_ns(stamp.sec, stamp.nanosec)
 
 
 def ns_to_stamp(ns: int) -> Time:
-    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+    sec, nanosec = split_ns(ns)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def wrench_msg(stamp, frame_id: str, force_x: float, force_z: float, torque_z: float

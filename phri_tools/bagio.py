@@ -7,28 +7,26 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.errors import ReaderError
 from rosbags.typesys import Stores, get_typestore
-from rosbags.typesys.stores.ros2_kilted import (
-    builtin_interfaces__msg__Time as Time,
-    geometry_msgs__msg__Vector3 as Vector3,
-    geometry_msgs__msg__Wrench as Wrench,
-    geometry_msgs__msg__WrenchStamped as WrenchStamped,
-    std_msgs__msg__Header as Header,
-)
-from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
-                                QosTime)
+from rosbags.typesys.stores.ros2_kilted import builtin_interfaces__msg__Time as Time
+from rosbags.typesys.stores.ros2_kilted import geometry_msgs__msg__Vector3 as Vector3
+from rosbags.typesys.stores.ros2_kilted import geometry_msgs__msg__Wrench as Wrench
+from rosbags.typesys.stores.ros2_kilted import geometry_msgs__msg__WrenchStamped as WrenchStamped
+from rosbags.typesys.stores.ros2_kilted import std_msgs__msg__Header as Header
 
 from msg_conventions import names
 from msg_conventions.joints import JointError, JointLayout
 from msg_conventions.pairing import values_at
+from msg_conventions.stamps import split_ns, to_ns
 
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
-# The contract's publisher QoS (RELIABLE, VOLATILE, KEEP_LAST 10), as bags record it.
+# The contract's publisher QoS (RELIABLE, VOLATILE, KEEP_LAST), as bags record it.
 CONTRACT_QOS = Qos(
-    history=QosHistory.KEEP_LAST, depth=10, reliability=QosReliability.RELIABLE,
+    history=QosHistory.KEEP_LAST, depth=names.QOS_DEPTH, reliability=QosReliability.RELIABLE,
     durability=QosDurability.VOLATILE, deadline=QosTime(0, 0), lifespan=QosTime(0, 0),
     liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=QosTime(0, 0),
     avoid_ros_namespace_conventions=False)
@@ -45,6 +43,7 @@ class GripperBag:
     `joints` is (n, n_fingers, 3); samples that could not be mapped (a missing joint, a
     length mismatch) are NaN there and counted in `rejected` by cause.
     """
+
     path: Path
     stamps_ns: np.ndarray                # (n,) int64, header stamps of joint_states
     log_times_ns: np.ndarray             # (n,) int64, bag receive times
@@ -76,7 +75,7 @@ def _open(path) -> Reader:
 
 def header_stamp_ns(msg) -> int:
     """A stamped message's header stamp in integer nanoseconds."""
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    return to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
 
 
 def _wrench_row(msg):
@@ -156,9 +155,9 @@ def read_gripper_bag(path, n_fingers: int, gripper_name: str = '') -> GripperBag
 
 def wrench_cdr(stamp_ns: int, frame_id: str, fx: float, fz: float, tz: float) -> bytes:
     """CDR bytes of a WrenchStamped with the observable components set."""
+    sec, nanosec = split_ns(stamp_ns)
     msg = WrenchStamped(
-        header=Header(stamp=Time(sec=int(stamp_ns // 1_000_000_000), nanosec=int(stamp_ns % 1_000_000_000)),
-                      frame_id=frame_id),
+        header=Header(stamp=Time(sec=sec, nanosec=nanosec), frame_id=frame_id),
         wrench=Wrench(force=Vector3(x=float(fx), y=0.0, z=float(fz)),
                       torque=Vector3(x=0.0, y=0.0, z=float(tz))))
     return bytes(TYPESTORE.serialize_cdr(msg, WRENCH_TYPE))

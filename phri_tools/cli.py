@@ -10,20 +10,21 @@ import sys
 
 import numpy as np
 
-from force_estimator.description import DescriptionError, load_description
 from force_estimator.estimator import METHODS, EstimatorError
 from force_estimator.learned import ModelFileError
 from force_estimator.training import REGRESSOR_KINDS, TrainingError
+from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
 
+from . import synth
 from .bagio import BagError
-from .metrics import INTENT_HEADING, UNITS, intent_line, wrench_metrics
+from .metrics import INTENT_HEADING, format_table, intent_line, wrench_metrics
 
 USER_ERRORS = (BagError, DescriptionError, EstimatorError, TrainingError, ModelFileError)
 
 
 def _add_estimator_options(parser, default_method='analytical'):
-    parser.add_argument('--gripper', default='taislab_4f_compliant',
+    parser.add_argument('--gripper', default=names.DEFAULT_GRIPPER,
                         help='gripper description name or YAML path (default: %(default)s)')
     parser.add_argument('--method', default=default_method, choices=METHODS,
                         help='estimation method (default: %(default)s)')
@@ -39,17 +40,6 @@ def cmd_estimate(args) -> int:
     print(f'{args.out_bag}: {written} wrenches for {len(result.valid)} joint_states samples '
           f'(dropped: {dropped})')
     return 0
-
-
-def format_table(rows, width: int = 24) -> str:
-    """rows: [(label, {axis: AxisMetrics})] -> an aligned text table."""
-    header = f'{"estimate":<{width}}{"axis":<10}{"unit":<5}{"RMSE":>9}{"MAE":>9}{"r":>8}{"samples":>9}'
-    lines = [header, '-' * len(header)]
-    for label, metrics in rows:
-        for axis, m in metrics.items():
-            lines.append(f'{label:<{width}}{axis:<10}{UNITS[axis]:<5}{m.rmse:>9.3f}{m.mae:>9.3f}'
-                         f'{m.correlation:>8.3f}{m.samples:>9d}')
-    return '\n'.join(lines)
 
 
 def evaluate_rows(bag, estimate, label: str):
@@ -107,7 +97,9 @@ def cmd_evaluate(args) -> int:
 
 def cmd_train(args) -> int:
     from force_estimator.learned import save_model
-    from force_estimator.training import fit, load_recordings
+    from force_estimator.training import fit
+
+    from .recordings import load_recordings
     description = load_description(args.gripper)
     recordings = load_recordings(args.bags, description)
     model = fit(recordings, description, args.method, args.regressor, args.seed)
@@ -155,7 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser('train', help='fit a learned or hybrid model on bags with ground truth')
-    p.add_argument('--gripper', default='taislab_4f_compliant',
+    p.add_argument('--gripper', default=names.DEFAULT_GRIPPER,
                    help='gripper description name or YAML path (default: %(default)s)')
     p.add_argument('--method', default='hybrid', choices=('learned', 'hybrid'))
     p.add_argument('--regressor', default=None, choices=REGRESSOR_KINDS,
@@ -167,12 +159,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser('synth', help='simulate a grasp and write a bag with ground truth')
-    from gripper_driver.sim import bag as synth_bag
-    synth_bag.add_arguments(p)
-    p.set_defaults(func=synth_bag.run)
+    synth.add_arguments(p)
+    p.set_defaults(func=synth.run)
 
     p = sub.add_parser('demo', help='replay a real recording through the force_estimator node')
-    p.add_argument('--bag', default=None, help='bag to replay (default: bags/real/interT1)')
+    p.add_argument('--bag', default=None, help='bag to replay (default: bags/real/interT1 under the working directory)')
     p.add_argument('--speed', type=float, default=4.0, help='replay speed factor (default: %(default)s)')
     p.add_argument('--plot', default='out/demo.png', help='where to write the plot')
     p.set_defaults(func=cmd_demo)

@@ -8,11 +8,12 @@ bags have it; the user-intent table (2020 paper, Table 3) of every estimate; and
 import numpy as np
 
 from force_estimator.analytical import AnalyticalModel
-from force_estimator.description import load_description
-from force_estimator.training import cross_validate, load_recordings, permutation_importance
-from msg_conventions.names import WRENCH_AXES
+from force_estimator.training import cross_validate, permutation_importance
+from gripper_model.description import load_description
+from msg_conventions.names import WRENCH_AXES, WRENCH_UNITS
 
-from .metrics import INTENT_HEADING, UNITS, axis_metrics, intent_line
+from .metrics import INTENT_HEADING, axis_metrics, intent_line
+from .recordings import load_recordings
 
 
 def _pooled(estimates: dict, recordings) -> tuple[np.ndarray, np.ndarray]:
@@ -42,7 +43,7 @@ def run_cross_validation(args) -> int:
     for label, per_recording in estimates.items():
         est, truth = _pooled(per_recording, recordings)
         cells = [axis_metrics(est[:, i], truth[:, i]) for i in range(3)]
-        print(f'{label:<26}' + ''.join(f'{m.rmse:>12.3f} {UNITS[a]:<3}{m.mae:>9.3f}'
+        print(f'{label:<26}' + ''.join(f'{m.rmse:>12.3f} {WRENCH_UNITS[a]:<3}{m.mae:>9.3f}'
                                          for a, m in zip(WRENCH_AXES, cells)))
 
     width = max(len(r.name) for r in recordings) + 2

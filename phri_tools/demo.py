@@ -12,14 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from force_estimator.description import load_description
+from gripper_model.description import load_description
 from msg_conventions import names
 from msg_conventions.pairing import values_at
 
 from .bagio import BagError, read_gripper_bag
 
-REPO = Path(__file__).resolve().parent.parent
-DEFAULT_BAG = REPO / 'bags' / 'real' / 'interT1'
+DEFAULT_BAG = Path('bags') / 'real' / 'interT1'   # from the repository root, as `make demo` runs
 
 
 def _progress(done: int, total: int):
@@ -37,18 +36,16 @@ def _progress(done: int, total: int):
 def start_estimator(gripper: str) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, '-m', 'force_estimator.node', '--ros-args',
-         '-r', f'__ns:={names.NAMESPACE}', '-p', f'gripper:={gripper}'],
-        env=dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')])))
+         '-r', f'__ns:={names.NAMESPACE}', '-p', f'gripper:={gripper}'])
 
 
 def run_demo(args) -> int:
-    from .cli import format_table
-    from .metrics import wrench_metrics
+    from .metrics import format_table, wrench_metrics
     from .plotting import plot_wrenches
     from .replay import Replayer, joint_state_messages
 
     bag_path = Path(args.bag) if args.bag else DEFAULT_BAG
-    description = load_description('taislab_4f_compliant')
+    description = load_description(names.DEFAULT_GRIPPER)
     bag = read_gripper_bag(bag_path, description.n_fingers, description.name)
     messages = joint_state_messages(bag_path)
     print(f'demo: {bag_path.name}, {len(messages)} samples '

@@ -4,9 +4,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from force_estimator.intent import KGF, intent_scores
-from msg_conventions.names import WRENCH_AXES
-
-UNITS = {'force_x': 'N', 'force_z': 'N', 'torque_z': 'N·m'}
+from msg_conventions.names import WRENCH_AXES, WRENCH_UNITS
 
 
 @dataclass(frozen=True)
@@ -46,3 +44,14 @@ def intent_line(label: str, estimate: np.ndarray, truth: np.ndarray, width: int 
     return (f'{label:<{width}}binary {100 * s.binary_accuracy:5.1f} %   4-way {100 * s.four_way_accuracy:5.1f} %'
             f'   angle {s.angle_error_deg:5.1f} deg   magnitude {s.magnitude_error_n:5.2f} N '
             f'({s.magnitude_error_n / KGF:.2f} kgf)   n={s.samples}')
+
+
+def format_table(rows, width: int = 24) -> str:
+    """rows: [(label, {axis: AxisMetrics})] -> an aligned text table."""
+    header = f'{"estimate":<{width}}{"axis":<10}{"unit":<5}{"RMSE":>9}{"MAE":>9}{"r":>8}{"samples":>9}'
+    lines = [header, '-' * len(header)]
+    for label, metrics in rows:
+        for axis, m in metrics.items():
+            lines.append(f'{label:<{width}}{axis:<10}{WRENCH_UNITS[axis]:<5}{m.rmse:>9.3f}{m.mae:>9.3f}'
+                         f'{m.correlation:>8.3f}{m.samples:>9d}')
+    return '\n'.join(lines)

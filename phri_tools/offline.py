@@ -4,11 +4,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from force_estimator.description import GripperDescription
 from force_estimator.estimator import WrenchEstimator, make_model
+from gripper_model.description import GripperDescription
 from msg_conventions import names
 
-from .bagio import BagError, GripperBag, copy_with_topic, read_gripper_bag, wrench_cdr, WRENCH_TYPE
+from .bagio import WRENCH_TYPE, BagError, GripperBag, copy_with_topic, read_gripper_bag, wrench_cdr
 
 
 @dataclass

@@ -3,9 +3,7 @@ from pathlib import Path
 
 import numpy as np
 
-from msg_conventions.names import WRENCH_AXES
-
-from .metrics import UNITS
+from msg_conventions.names import WRENCH_AXES, WRENCH_UNITS
 
 # The baseline drawn wide and light under our estimate, so that both show where they agree.
 STYLES = {'ground truth': dict(color='black', lw=1.2),
@@ -23,7 +21,7 @@ def plot_wrenches(path, t, series: dict, title: str = ''):
             if values is not None:
                 ax.plot(t, np.asarray(values)[:, i], label=label,
                         **STYLES.get(label, dict(color='tab:blue', lw=0.8)))
-        ax.set_ylabel(f'{axis} [{UNITS[axis]}]')
+        ax.set_ylabel(f'{axis} [{WRENCH_UNITS[axis]}]')
         ax.grid(alpha=0.3)
     axes[0].legend(loc='upper right')
     axes[0].set_title(title)

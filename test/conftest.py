@@ -15,5 +15,5 @@ import pytest  # noqa: E402  (after the environment above, which must come first
 @pytest.fixture(scope='module')
 def frame_device(tmp_path_factory):
     """The C reference device of phri_frame_v1, compiled with the sanitizers."""
-    from gripper_driver.emulators import build_frame_device
+    from phri_tools.emulators import build_frame_device
     return build_frame_device(tmp_path_factory.mktemp('phri_frame'), sanitize=True)

@@ -1,5 +1,5 @@
-# TaISLab 4-finger compliant pHRI gripper (Ruiz-Ruiz et al., Machines 2022, seed 001).
-# Parameters from the authors' published estimator (shared/data/taislab_4f/README.md).
+# TaISLab 4-finger compliant pHRI gripper (Ruiz-Ruiz et al., Machines 2022).
+# Parameters from the authors' published estimator (their public repository, see bags/real/README.md).
 # Lengths in m, angles in rad, stiffness in N/m.
 name: taislab_4f_compliant
 finger_type: compliant        # an elastic link S2 drives the distal phalanx

@@ -1,4 +1,4 @@
-# UMA 2-finger rigid-link pHRI gripper (Ballesteros et al., Sensors 2020, seed 000, Table 1).
+# UMA 2-finger rigid-link pHRI gripper (Ballesteros et al., Sensors 2020, Table 1).
 # Lengths in m, angles in rad, stiffness in N/m.
 name: uma_2f_rigid
 finger_type: rigid            # a rigid coupler c closes the five-bar loop

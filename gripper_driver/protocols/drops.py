@@ -1,7 +1,6 @@
 """Counting what a parser throws away, by cause."""
 import time
 
-
 # Causes that a healthy link also shows: the partial sample at the start of every (re)open.
 BENIGN = frozenset({'partial_first_line', 'partial_first_frame'})
 

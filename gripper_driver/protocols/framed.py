@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import Decoded, ProtocolError
+from .base import Decoded, ProtocolError
 from .drops import DropCounter
 
 SYNC = b'\xa5\x5a'
@@ -67,6 +67,7 @@ def encode_frame(frame_type: int, seq: int, payload: bytes = b'') -> bytes:
 @dataclass(frozen=True)
 class RawSample:
     """A SAMPLE frame's fields as integers on the wire (what a device encodes)."""
+
     seq: int
     status: int
     ack_seq: int
@@ -228,7 +229,6 @@ class PhriFrameV1:
     name = 'phri_frame_v1'
     default_baud = 1000000
     nominal_period = 0.002
-    carries_actuator = True
 
     def __init__(self, n_fingers: int, heartbeat_timeout: float = 0.5):
         if not 1 <= n_fingers <= 12:

@@ -6,7 +6,7 @@ each followed by a tab, then CR LF, in the order
 The firmware applies each sensor's sign and offset; the driver converts degrees to radians
 and does nothing else to the values.
 
-Host to device: one ASCII line `p1,p2,p3,p4\\n` of integer goal PWM per finger (the firmware
+Host to device: one ASCII line `p1,p2,p3,p4` + newline of integer goal PWM per finger (the firmware
 applies each motor's sign; positive closes). Dynamixel XC430 PWM units: 885 = 100 % duty.
 
 The protocol has no checksum. The parser accepts only lines of exactly the firmware's shape
@@ -19,7 +19,7 @@ import re
 
 import numpy as np
 
-from . import Decoded, ProtocolError
+from .base import Decoded, ProtocolError
 from .drops import DropCounter
 
 N_FINGERS = 4
@@ -121,10 +121,10 @@ class TaislabV8:
     name = 'taislab_v8'
     default_baud = 500000
     nominal_period = 0.010
-    carries_actuator = False
     keepalive_period = None
 
-    def __init__(self, n_fingers: int = N_FINGERS):
+    def __init__(self, n_fingers: int = N_FINGERS, heartbeat_timeout: float | None = None):
+        # (heartbeat_timeout: the V8 firmware has no heartbeat; accepted as every protocol's is)
         if n_fingers != N_FINGERS:
             raise ProtocolError(f'{self.name} speaks for {N_FINGERS} fingers; the gripper has {n_fingers}')
 

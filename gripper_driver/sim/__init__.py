@@ -2,7 +2,7 @@
 
 API (used by the driver's `backend:=sim` and by closed-loop tests):
 
-    from force_estimator.description import load_description
+    from gripper_model.description import load_description
     from gripper_driver.sim import GraspSimulator, Realism
 
     sim = GraspSimulator(load_description('taislab_4f_compliant'), profile='push_x',

@@ -23,8 +23,8 @@ through the Arduino's 10-bit ADC at 0.26° per count (2020 paper, section 4); th
 (`Sensor.noise`) are assumptions of this simulator: about one count rms for the encoders,
 half a count for the ADC, 1.5 counts (2 mA) for the current reading.
 """
-from dataclasses import dataclass
 import math
+from dataclasses import dataclass
 
 import numpy as np
 

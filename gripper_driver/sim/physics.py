@@ -3,7 +3,7 @@
 Bodies and coordinates
 ----------------------
 * Each finger i has three joint coordinates q_i = (θa, θ1, θ2), in the finger-plane frame
-  of `force_estimator.kinematics` (origin at the proximal joint O1, complex points).
+  of `gripper_model.kinematics` (origin at the proximal joint O1, complex points).
 * The forearm is a rigid cylinder along gripper Y with an elliptical cross-section
   (semi-axes `limb.semi_x`, `limb.semi_z`) and a soft surface; its pose in the grasp is
   (x, z, φ): translation in the fingers' plane and yaw φ about gripper Z (the motion a
@@ -35,7 +35,7 @@ Forces (the same physics as `force_estimator/analytical.py`)
   along n. The limb pushes the finger with −f n at the pad; so the generalised contact
   forces are exactly the estimator's J_nᵀ f_n:
   Q1 = −(c1 f1 + (a cos θ2 + c2) f2), Q2 = −c2 f2.
-* Joint limits (seed 002 eq. 8) as stiff penalty torques; optional palm contact (a
+* Joint limits (Liarokapis & Dollar 2016, eq. 8) as stiff penalty torques; optional palm contact (a
   plane at z = palm_z the limb cannot pass, unseen by the estimator); a weak spring of
   the person's arm holding the limb near its rest pose, so the limb is defined when no
   finger touches it.
@@ -43,7 +43,7 @@ Forces (the same physics as `force_estimator/analytical.py`)
   (Prandtl) element τ_f = −clip(k_f (θ − anchor), ±τ_c) whose anchor follows the joint
   when it slips; servo dynamics (eq. 5): −J_m θ̈a − B_m θ̇a by implicit Euler.
 
-Equilibrium (seed 002, eqs. 3-10)
+Equilibrium (Liarokapis & Dollar 2016, eqs. 3-10)
 ---------------------------------
 The state z = (q_1..q_F, x, z, φ) is found where the generalised force residual
 E = −∇V + Jᵀf (eq. 3) of every finger joint and the limb's balance G f = −f_ext (eq. 6)
@@ -54,15 +54,14 @@ residual depends on q_i and the limb pose only), warm-started from the previous 
 and reusing the last Jacobian while it converges fast: about three residual evaluations
 per sample.
 """
-from dataclasses import dataclass
 import cmath
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from force_estimator.description import GripperDescription
-from force_estimator.kinematics import servo_axis
-
+from gripper_model.description import GripperDescription
+from gripper_model.kinematics import servo_axis
 
 # Newton stops when every residual is below TOLERANCE times its scale (1 mN·m at a joint,
 # 10 mN and 1 mN·m on the limb): 0.1 µN·m at a joint (5 µN at a pad), 1 µN and 0.1 µN·m
@@ -80,6 +79,7 @@ class SimulationError(RuntimeError):
 @dataclass(frozen=True)
 class Limb:
     """The forearm's cross-section in the fingers' plane and its soft tissue."""
+
     semi_x: float = 0.0306          # m, lateral semi-axis (perimeter 17.7 cm, aspect 1.25)
     semi_z: float = 0.0245          # m
     contact_stiffness: float = 865.0  # N/m per pad (see docs/simulator.md)
@@ -106,6 +106,7 @@ def limb_from_perimeter(perimeter: float, aspect: float, **kw) -> Limb:
 @dataclass(frozen=True)
 class Friction:
     """A stick-slip element: Coulomb torque `torque` [N·m], pre-sliding stiffness [N·m/rad]."""
+
     torque: float = 0.0
     stiffness: float = 5.0
 
@@ -113,6 +114,7 @@ class Friction:
 @dataclass(frozen=True)
 class Servo:
     """Eq. 6 position control with torque limit, eq. 5 dynamics (J_m, B_m)."""
+
     kp: float                 # N·m/rad
     torque_limit: float       # τmax [N·m]
     closed_target: float      # θ_closed [rad]
@@ -142,6 +144,7 @@ class PhysicsConfig:
 @dataclass
 class StepInputs:
     """What is held fixed while one sample's equilibrium is solved."""
+
     wrench: np.ndarray            # (3,) human's [Fx, Fz, Tz] on the limb, gripper frame
     servo_target: float
     torque_limit: float
@@ -155,6 +158,7 @@ class StepInputs:
 @dataclass
 class Evaluation:
     """Everything about one state, batched over leading axes (..., F)."""
+
     finger_residual: np.ndarray   # (..., F, 3) generalised forces [N·m]
     limb_terms: np.ndarray        # (..., F, 3) each finger's contact wrench on the limb
     limb_residual: np.ndarray     # (..., 3) net wrench on the limb [N, N, N·m]
@@ -432,7 +436,7 @@ class GraspPhysics:
 
     # ---------------------------------------------------------------- diagnostics
     def penetrations(self, state):
-        """Depth of the fingers' other surface points in the limb (seed 002 eq. 10) [m].
+        """Depth of the fingers' other surface points in the limb (Liarokapis & Dollar 2016, eq. 10) [m].
 
         The points S_h: joints O1, O2 and the distal tip (at 2·c2, the distal phalanx's
         length being unpublished) on each phalanx's inner face. The depth is radial: how

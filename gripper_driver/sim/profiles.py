@@ -1,6 +1,6 @@
 """Human interaction profiles: the person's wrench [Fx, Fz, Tz] on the forearm over time.
 
-Gripper frame (INTERFACE.md): X lateral (closing direction), Z out of the palm toward the
+Gripper frame (docs/interface.md): X lateral (closing direction), Z out of the palm toward the
 limb. Pushing the arm into the palm is −Z; pulling it out of the grasp is +Z.
 
 | profile | what the person does | after |

@@ -7,17 +7,26 @@
 
 See `gripper_driver.sim` for the whole API and docs/simulator.md for the model.
 """
-from dataclasses import dataclass
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from force_estimator.description import GripperDescription
-from force_estimator.kinematics import five_bar_theta1
+from gripper_model.description import GripperDescription
+from gripper_model.kinematics import five_bar_theta1
 
 from .devices import AS5048A, POTENTIOMETER_ADC, SERVO_ENCODER, Sensor, servo_model
-from .physics import (Friction, GraspPhysics, Limb, PhysicsConfig, Servo, SimulationError,
-                      StepInputs, limb_from_perimeter, split_state)
+from .physics import (
+    Friction,
+    GraspPhysics,
+    Limb,
+    PhysicsConfig,
+    Servo,
+    SimulationError,
+    StepInputs,
+    limb_from_perimeter,
+    split_state,
+)
 from .profiles import Profile
 
 MEDIAN_PERIMETER = 0.177          # m (2020 paper, section 4, after its ref. [34])
@@ -29,6 +38,7 @@ STIFFNESS_RANGE = (0.6, 1.6)      # per-person factor on the tissue's contact st
 @dataclass(frozen=True)
 class Realism:
     """Each effect the analytical model does not know, switchable on its own."""
+
     servo_dynamics: bool = True    # eq. 5: J_m θ̈a + B_m θ̇a
     friction: bool = True          # Coulomb + hysteresis at θ1, θ2 and the gearbox
     noise: bool = True             # sensor noise

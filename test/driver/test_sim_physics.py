@@ -1,0 +1,221 @@
+"""The grasp simulator's physics: same physics as the estimator, real equilibria, its API."""
+import math
+
+import numpy as np
+import pytest
+
+from force_estimator.analytical import AnalyticalModel
+from gripper_driver.sim import PROFILES, GraspSimulator, Realism
+from gripper_driver.sim.physics import JOINT_TOLERANCE, LIMB_FORCE_TOLERANCE, LIMB_TORQUE_TOLERANCE
+from gripper_driver.sim.simulator import GEARBOX_FRICTION, PASSIVE_FRICTION
+from gripper_model.description import load_description
+from gripper_model.kinematics import finger_points, five_bar_theta1
+
+FOUR = load_description('taislab_4f_compliant')
+TWO = load_description('uma_2f_rigid')
+RATE = 100.0
+
+
+def run(description, profile, realism, seed=1, duration=6.0, every=1):
+    """Samples and (state, evaluation) of the simulator after each step."""
+    sim = GraspSimulator(description, profile, seed, realism, duration=duration, rate_hz=RATE)
+    samples, snapshots = [], []
+    for k in range(int(duration * RATE)):
+        samples.append(sim.step(k / RATE))
+        if k % every == 0:
+            snapshots.append((sim.state.copy(), sim.last_evaluation))
+    return sim, samples, snapshots
+
+
+@pytest.mark.parametrize('profile', PROFILES)
+def test_ideal_simulation_is_recovered_by_the_analytical_model(profile):
+    """Friction and noise off: the estimator solves the simulator's physics the other way.
+
+    Fx and Tz (the axes the 2022 paper's finger sums observe) within 2 % of the profile's
+    range. Fz: the estimator's published sum (proximal minus distal z components) is not
+    the z balance of the fingers, and the palm takes part of any push into it, so Fz is
+    checked through the per-pad forces instead: the estimator's virtual-work normal forces
+    must equal the simulator's penalty forces (to 1e-5 N: the solver's joint tolerance
+    over the shortest moment arm, far below one sensor count's worth of force), and with
+    the palm's reaction they must add up to the true Fz.
+    """
+    sim, samples, snapshots = run(FOUR, profile, Realism.ideal())
+    joints = np.array([s.joints for s in samples])
+    truth = np.array([s.true_wrench for s in samples])
+    estimate = AnalyticalModel(FOUR).wrench(joints)
+    for axis in (0, 2):
+        spread = np.ptp(truth[:, axis])
+        assert spread > 0
+        assert np.abs(estimate[:, axis] - truth[:, axis]).max() <= 0.02 * spread, axis
+
+    statics = AnalyticalModel(FOUR).finger_statics(joints)
+    pad_force = np.array([ev.pad_force for _, ev in snapshots])
+    np.testing.assert_allclose(statics.proximal_force, pad_force[..., 0], atol=1e-5)
+    np.testing.assert_allclose(statics.distal_force, pad_force[..., 1], atol=1e-5)
+    palm = np.array([ev.palm_force for _, ev in snapshots])
+    fz_fingers = -(statics.proximal_force * statics.proximal_normal.imag
+                   + statics.distal_force * statics.distal_normal.imag).sum(-1)
+    np.testing.assert_allclose(fz_fingers - palm, truth[:, 1], atol=1e-4)
+
+
+def limb_balance(sim, state, ev, forces_prox, forces_dist, normals_prox, normals_dist):
+    """Net wrench on the limb from independent sums: pads, palm, person (profile + arm)."""
+    side, y = sim.physics.side, sim.physics.y
+    fx = -side * (forces_prox * normals_prox.real + forces_dist * normals_dist.real)
+    fz = forces_prox * normals_prox.imag + forces_dist * normals_dist.imag
+    pose = state[-3:]
+    hold = -np.asarray(sim.config.hold_stiffness) * pose
+    person = sim.profile.sample(sim.last_t) * (1, 1, 1 if sim.twist_held else 0)
+    return np.array([fx.sum(), fz.sum() + ev.palm_force, -(y * fx).sum()]) + hold + person
+
+
+@pytest.mark.parametrize('realism', [Realism.ideal(), Realism.full()], ids=['ideal', 'full'])
+def test_equilibrium_of_every_body_in_the_compliant_gripper(realism):
+    """Residual forces on each finger joint and on the limb, recomputed independently.
+
+    Fingers: the estimator's kinetostatics gives the pad forces that balance the springs;
+    they must equal the penalty forces, up to the friction torque at the joints (at most
+    τ_c, divided by the shortest moment arm c2) and the Newton tolerance. The servo
+    balances the elastic link's torque up to its dynamics and gearbox friction. Limb: the
+    sum of all forces on it must vanish to the solver's tolerance (1e-6 N, 1e-7 N·m),
+    summed independently here. No pad may press deeper than the soft tissue.
+    """
+    sim, samples, snapshots = run(FOUR, 'cross', realism, duration=4.0, every=7)
+    model = AnalyticalModel(FOUR)
+    friction = PASSIVE_FRICTION.torque if realism.friction else 0.0
+    geo = FOUR.geometry
+    # Q2 = c2 f2 is off by at most the joint friction τ_c; Q1 = c1 f1 + (a cos θ2 + c2) f2
+    # by τ_c plus what f2's error carries over.
+    distal_tolerance = JOINT_TOLERANCE / geo.c2 + friction / geo.c2
+    proximal_tolerance = (JOINT_TOLERANCE + friction) / geo.c1 + (geo.a + geo.c2) / geo.c1 * distal_tolerance
+    for state, ev in snapshots:
+        q = state[:12].reshape(4, 3)
+        st = model.finger_statics(q)
+        assert np.abs(st.distal_force - ev.pad_force[:, 1]).max() <= distal_tolerance
+        assert np.abs(st.proximal_force - ev.pad_force[:, 0]).max() <= proximal_tolerance
+        assert np.abs(ev.finger_residual).max() <= JOINT_TOLERANCE
+        assert np.abs(ev.friction).max() <= max(PASSIVE_FRICTION.torque, GEARBOX_FRICTION.torque) + 1e-12
+        if not realism.servo_dynamics:
+            np.testing.assert_allclose(st.actuator_torque, ev.servo_torque,
+                                       atol=JOINT_TOLERANCE + GEARBOX_FRICTION.torque * realism.friction)
+    # the limb, at the last sample (the profile is evaluated at sim.last_t)
+    state, ev = snapshots[-1][0], sim.last_evaluation
+    st = model.finger_statics(sim.state[:12].reshape(4, 3))
+    net = limb_balance(sim, sim.state, ev, ev.pad_force[:, 0], ev.pad_force[:, 1],
+                       st.proximal_normal, st.distal_normal)
+    assert np.abs(net[:2]).max() <= LIMB_FORCE_TOLERANCE and abs(net[2]) <= LIMB_TORQUE_TOLERANCE
+    depth = max(ev.pad_depth.max() for _, ev in snapshots)
+    assert 0 < depth <= sim.limb.tissue_depth
+
+
+@pytest.mark.parametrize('profile', ['push_x', 'pull_free'])
+def test_equilibrium_and_five_bar_of_the_rigid_gripper(profile):
+    """2-finger rigid gripper: the joint and limb residuals vanish, the coupler keeps its
+    length (stiff link: stretch = force / 2e5 N/m, < 0.1 mm for forces under 20 N), the
+    published θ1 is the five-bar value, and no part of a finger goes deeper into the
+    forearm than its soft tissue (the contact model's tolerance)."""
+    sim, samples, snapshots = run(TWO, profile, Realism.ideal(), duration=5.0, every=9)
+    geo = TWO.geometry
+    for state, ev in snapshots:
+        q = state[:6].reshape(2, 3)
+        pts = finger_points(geo, q[:, 0], q[:, 1], q[:, 2])
+        assert np.abs(np.abs(pts.p2 - pts.p3) - geo.c).max() < 1e-4
+        assert np.abs(ev.finger_residual).max() <= JOINT_TOLERANCE
+        assert np.abs(ev.limb_residual[:2]).max() <= LIMB_FORCE_TOLERANCE
+        assert abs(ev.limb_residual[2]) <= LIMB_TORQUE_TOLERANCE
+        assert ev.pad_depth.max() <= sim.limb.tissue_depth
+        assert sim.physics.penetrations(state).max() <= sim.limb.tissue_depth
+    joints = np.array([s.joints for s in samples])
+    true_joints = np.array([s.true_joints for s in samples])
+    np.testing.assert_allclose(joints[..., 1], five_bar_theta1(geo, joints[..., 0], joints[..., 2]))
+    # The true θ1 differs by the coupler's stretch only: < 1e-4 m over the ~40 mm the
+    # loop turns it about, < 2.5e-3 rad.
+    assert np.abs(joints[..., 1] - true_joints[..., 1]).max() < 2.5e-3
+    truth = np.array([s.true_wrench for s in samples])
+    assert np.ptp(truth[:, 0 if profile == 'push_x' else 1]) > 3.0   # the person's pushes arrive
+
+
+def test_realism_changes_the_readings_and_noise_is_seeded():
+    """Full realism: quantised readings (multiples of one count), current and PWM from the
+    servo model (current / stall current = torque / stall torque), and the same seed
+    gives the same samples while another seed does not."""
+    _, a, _ = run(FOUR, 'push_x', Realism.full(), seed=5, duration=1.0)
+    _, b, _ = run(FOUR, 'push_x', Realism.full(), seed=5, duration=1.0)
+    _, c, _ = run(FOUR, 'push_x', Realism.full(), seed=6, duration=1.0)
+    ja, jb, jc = (np.array([s.joints for s in x]) for x in (a, b, c))
+    assert np.array_equal(ja, jb) and not np.array_equal(ja, jc)
+    counts = ja[..., 1:] / (2 * math.pi / 16384)
+    np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
+    current = np.array([s.current for s in a])
+    assert np.all(current > 0)        # the servos hold the grasp closed
+    pwm = np.array([s.pwm for s in a])
+    assert np.all((pwm > 0) & (pwm <= 1))
+
+
+def test_grip_opens_and_closes_the_simulated_grasp():
+    """grip(False): the fingers leave the limb (no contact force, ~no wrench on the
+    gripper); grip(True): they close on it again and squeeze it as before."""
+    sim = GraspSimulator(FOUR, 'hold', seed=0, realism=Realism.ideal(), duration=10.0)
+    closed = sim.step(0.0)
+    sim.grip(False)
+    for k in range(1, 100):
+        opened = sim.step(k / RATE)
+    assert sim.last_evaluation.pad_force.max() == 0.0
+    # Only the palm still touches, against the person's arm spring (5 N/m) over the few
+    # millimetres the limb settled by: well under 0.1 N.
+    assert np.abs(opened.true_wrench).max() < 0.1
+    assert opened.joints[:, 0].max() < closed.joints[:, 0].min()
+    sim.grip(True)
+    for k in range(100, 250):
+        again = sim.step(k / RATE)
+    assert sim.last_evaluation.pad_force.min() > 0.5
+    np.testing.assert_allclose(again.joints, closed.joints, atol=0.02)
+
+
+def test_gripper_offset_loads_the_grasp():
+    """Moving the gripper 5 mm sideways against an arm of 300 N/m: the arm pulls the limb
+    back, and the fingers feel about 300 N/m x 5 mm = 1.5 N less what the limb's own
+    motion in the grasp relieves (it moves toward the arm's rest point)."""
+    sim = GraspSimulator(FOUR, 'hold', seed=0, realism=Realism.ideal(), hold_stiffness=(300, 300, 3))
+    start = sim.step(0.0, human_wrench=(0, 0, 0))
+    moved = sim.step(0.01, human_wrench=(0, 0, 0), gripper_pose_offset=(0.005, 0, 0))
+    dfx = moved.true_wrench[0] - start.true_wrench[0]
+    dx = moved.limb_displacement[0] - start.limb_displacement[0]
+    assert dfx == pytest.approx(300 * (-0.005 - dx), rel=1e-6)
+    assert -1.5 < dfx < -0.1
+
+
+def test_realism_parse():
+    assert Realism.parse('ideal') == Realism.ideal()
+    assert Realism.parse('friction,noise') == Realism(False, True, True, False, False)
+    with pytest.raises(ValueError, match='unknown realism'):
+        Realism.parse('friction,wind')
+
+
+def test_a_push_beyond_the_grasp_slips_instead_of_failing():
+    """30 N sideways is more than the 4-finger grasp resists (its servos yield at 0.18 N·m):
+    the simulator keeps running, flags the samples `slipping`, and what reaches the
+    gripper is a real equilibrium with less than the person asked for."""
+    sim = GraspSimulator(FOUR, 'hold', seed=0, realism=Realism.full())
+    samples = [sim.step(k / RATE, human_wrench=(30.0, 0, 0)) for k in range(6)]
+    assert any(s.slipping for s in samples)
+    last = samples[-1]
+    assert 5.0 < last.true_wrench[0] < 30.0
+    ev = sim.last_evaluation
+    assert np.abs(ev.finger_residual).max() <= JOINT_TOLERANCE
+    assert np.abs(ev.limb_residual[:2]).max() <= LIMB_FORCE_TOLERANCE
+    back = [sim.step((6 + k) / RATE, human_wrench=(0, 0, 0)) for k in range(20)]
+    assert not back[-1].slipping and abs(back[-1].true_wrench[0]) < 0.5
+
+
+def test_bad_step_inputs_are_refused_and_lose_nothing():
+    sim = GraspSimulator(FOUR, 'hold', seed=0, realism=Realism.ideal())
+    first = sim.step(0.0, human_wrench=(0, 0, 0))
+    with pytest.raises(ValueError, match='finite'):
+        sim.step(0.01, human_wrench=(float('nan'), 0, 0))
+    with pytest.raises(ValueError, match='gripper_pose_offset'):
+        sim.step(0.01, gripper_pose_offset=(0, 0))
+    with pytest.raises(ValueError, match='time must increase'):
+        sim.step(0.0)
+    again = sim.step(0.01, human_wrench=(0, 0, 0))
+    np.testing.assert_allclose(again.joints, first.joints, atol=1e-9)

@@ -1,0 +1,138 @@
+"""The force_estimator node in its own process, over real DDS topics and services."""
+import math
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.srv import DescribeParameters
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from gripper_model.description import load_description
+from msg_conventions import names
+from msg_conventions.ros import ns_to_stamp
+from phri_tools.offline import estimate_bag
+from phri_tools.replay import Replayer, joint_state_messages
+from test.support.paths import REAL_BAGS
+from test.support.rosutil import NodeProcess
+
+NODE = 'force_estimator.node'
+READY = 'estimating the interaction wrench'
+
+
+@pytest.fixture
+def estimator():
+    with NodeProcess(NODE, {'gripper': 'taislab_4f_compliant'}) as proc:
+        assert proc.wait_for_output(READY), proc.text()
+        yield proc
+        assert proc.stop() == 0, proc.text()      # Ctrl-C is a clean, successful end
+
+
+def test_replayed_recording_gives_what_phri_estimate_gives(estimator):
+    bag = REAL_BAGS / 'complT1'
+    offline = estimate_bag(bag, load_description('taislab_4f_compliant'))
+    with Replayer() as replayer:
+        assert replayer.wait_for_estimator()
+        result = replayer.replay(joint_state_messages(bag), speed=0.0)
+    assert sorted(result.wrenches) == sorted(offline.bag.stamps_ns.tolist())   # one per sample, its stamp
+    online = np.array([result.wrenches[s][:3] for s in offline.bag.stamps_ns])
+    np.testing.assert_allclose(online, offline.wrench, rtol=1e-12, atol=1e-12)
+    assert {w[3] for w in result.wrenches.values()} == {names.DEFAULT_FRAME}
+
+
+def _sample(stamp_ns, positions, joint_names=names.joint_names(4)):
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.name = list(joint_names)
+    msg.position = [float(p) for p in positions]
+    return msg
+
+
+GRASP = [0.45, 1.15, 0.80, 0.47, 1.28, 0.69, 0.53, 1.09, 1.26, 0.48, 1.04, 1.25]
+
+
+def test_bad_samples_are_dropped_counted_and_logged_once(estimator):
+    diagnostics = []
+    with Replayer() as replayer:
+        replayer.node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, diagnostics.append, 10)
+        assert replayer.wait_for_estimator()
+        nan = list(GRASP)
+        nan[4] = math.nan
+        inf = list(GRASP)
+        inf[0] = math.inf
+        stream = [_sample(1, GRASP), _sample(2, nan), _sample(3, inf),
+                  _sample(4, GRASP[:-1], names.joint_names(4)[:-1]), _sample(5, GRASP)]
+        good = {0, 4}
+        result = replayer.replay([(i, m) for i, m in enumerate(stream)], speed=0.0,
+                                 expected=lambda i: i in good)
+        assert sorted(result.wrenches) == [1, 5]
+
+        def counts():
+            for array in diagnostics:
+                for status in array.status:
+                    values = {kv.key: kv.value for kv in status.values}
+                    if values.get('samples_received') == '5':
+                        return values
+            return None
+        deadline_values = None
+        for _ in range(40):
+            replayer.spin_for(0.1)
+            deadline_values = counts()
+            if deadline_values:
+                break
+    assert deadline_values is not None, 'no diagnostics with the five samples'
+    assert deadline_values['dropped_non_finite'] == '2'
+    assert deadline_values['dropped_missing_joint'] == '1'
+    assert deadline_values['wrenches_published'] == '2'
+    assert estimator.text().count('dropping samples (non_finite)') == 1
+    assert estimator.text().count('dropping samples (missing_joint)') == 1
+
+
+def test_tare_takes_the_present_grasp_as_zero(estimator):
+    with Replayer() as replayer:
+        client = replayer.node.create_client(Trigger, 'force_estimator/tare')
+        assert client.wait_for_service(timeout_sec=10)
+
+        def call():
+            future = client.call_async(Trigger.Request())
+            while not future.done():
+                replayer.executor.spin_once(timeout_sec=0.1)
+            return future.result()
+        assert call().success is False                    # nothing estimated yet
+        assert replayer.wait_for_estimator()
+        held = [(i, _sample(10 + i, GRASP)) for i in range(10)]
+        before = replayer.replay(held, speed=0.0)
+        assert max(abs(before.wrenches[10][0]), abs(before.wrenches[10][1])) > 0.5
+        response = call()
+        assert response.success and 'tared' in response.message
+        after = replayer.replay([(0, _sample(100, GRASP))], speed=0.0)
+    # Ten identical samples: their mean is the sample's own wrench, so it now reads zero.
+    np.testing.assert_allclose(after.wrenches[100][:3], 0.0, atol=1e-12)
+
+
+def test_parameters_are_declared_with_descriptions(estimator):
+    with Replayer() as replayer:
+        client = replayer.node.create_client(DescribeParameters, 'force_estimator/describe_parameters')
+        assert client.wait_for_service(timeout_sec=10)
+        wanted = ['gripper', 'method', 'model_path', 'frame_id', 'tare_window']
+        future = client.call_async(DescribeParameters.Request(names=wanted))
+        while not future.done():
+            replayer.executor.spin_once(timeout_sec=0.1)
+        descriptors = future.result().descriptors
+    assert [d.name for d in descriptors] == wanted
+    assert all(d.description for d in descriptors)
+
+
+@pytest.mark.parametrize('params, message', [
+    ({'method': 'learned'}, "method 'learned' needs model_path"),
+    ({'method': 'hybrid', 'model_path': '/nonexistent/model.npz'}, 'no such model file'),
+    ({'method': 'telepathy'}, "unknown method 'telepathy'"),
+    ({'gripper': 'no_such_gripper'}, "unknown gripper 'no_such_gripper'"),
+    ({'gripper': 'uma_2f_rigid'}, 'the analytical model needs one'),
+])
+def test_a_configuration_it_cannot_run_is_a_clear_startup_error(params, message):
+    proc = NodeProcess(NODE, params)
+    proc.proc.wait(timeout=30)
+    assert proc.stop() == 1
+    assert 'cannot start' in proc.text() and message in proc.text()
+    assert 'Traceback' not in proc.text()

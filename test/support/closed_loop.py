@@ -1,0 +1,148 @@
+"""The person-and-arm side of the closed-loop test: a simulated arm and a simulated person.
+
+The arm is an ideal velocity-controlled end effector: it integrates each `twist_cmd`
+(command frame = gripper frame here) into the gripper's planar pose (x, y, yaw) and z,
+holding the latest twist until the next. The person holds their forearm, grasped by the
+gripper, with a spring-damper arm of their own toward a target: laterally (world X)
+
+    F = k (x_t - x) - b dx/dt                      [N]
+    T = k_r (psi_t - psi) - b_r dpsi/dt            [N m]
+
+and is compliant along their forearm (gripper Y, which the gripper cannot observe). In the
+gripper frame, rotated by the yaw psi, the lateral force is f_x = F cos(psi); f_z = 0.
+
+Why the loop settles, and how fast (derivation of the test's bounds)
+--------------------------------------------------------------------
+With the law's admittance v = K f (virtual mass 0) and the lateral error e = x_t - x: the
+arm moves the forearm at dx/dt = cos(psi) v, the gripper measures f = cos(psi) (k e - b dx/dt),
+so dx/dt = K cos^2(psi) (k e - b dx/dt), that is
+
+    de/dt = -lambda e,   lambda = K k c / (1 + K b c),   c = cos^2(psi) in [cos^2(psi_max), 1]
+
+a first-order loop; lambda grows with c, so its time constant is
+tau = 1/lambda <= (1 + K b) / (K k cos^2(psi_max)). For b = 0 and psi = 0 this is the
+1/(K k) of a pure spring. The same holds for the yaw with K_r, k_r, b_r and c = 1.
+
+The force the gripper measures never exceeds the spring's k e (damping and cos(psi) only
+lower it while the arm moves toward the target), so it falls below the law's release
+threshold r d (r = deadband_release) once k e0 exp(-lambda t) < r d, after at most
+
+    t_decay = tau ln(k e0 / (r d)).
+
+The loop is not exactly first order: the low-pass adds a lag T_f = 1 / (2 pi f_c), the
+acceleration limit a delays the start by at most v0 / a (v0 = K k e0, the first velocity the
+law asks for, below v_max: the bound is for an unsaturated law), and the wrench-to-arm path a
+transport delay L (the twist's age when it arrives plus up to one step of the arm before it
+acts; the over-topics test measures it). Each lag postpones the decay by at most its own
+length, so the force is below the release threshold by
+
+    T_settle = t_decay + T_f + v0 / a + L          (settling_time())
+
+These lags also keep the loop non-oscillatory: the loop gain lambda times the total lag
+(T_f + L) is about 0.26 for the test's person, the defaults and L = 0.05 s, below the ~0.5 at
+which a first-order loop with lag starts to ring (damping ratio
+1/(2 sqrt(lambda (T_f + L))) > 0.7).
+
+Where the arm stops, and that it stays stopped: the law stops the axis when the filtered
+force falls below r d. At that moment the force is f_s < r d and the arm moves at about K f_s
+(then decelerates, which only brings it closer to the target). At rest the person's damping
+no longer subtracts b cos^2(psi) dx/dt, so the force comes back up to at most
+
+    f_rest <= f_s (1 + K b) < r d (1 + K b),
+
+which is inside the deadband d, so the arm does not restart, when K b < 1/r - 1 (K b < 1
+for r = 0.5; the test's person has K b = 0.2 and K_r b_r = 0.1). At rest the measured force
+is the spring's, k e cos(psi), so the final tracking error is
+
+    |e_final| < r d (1 + K b) / (k cos(psi_max))    (tracking_error_bound())
+
+and the arm does not overshoot the target (it stops while the person still pulls toward
+it, and its deceleration distance (K r d)^2 / (2 a) is far below r d / k).
+
+The simulator of the grasp (gripper_driver/sim/) will replace `wrench()` by the estimator's
+output: the forearm pose relative to the gripper -> simulated joint states -> the
+force_estimator node -> interaction_wrench.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PersonAxis:
+    """One axis of the person's arm: spring [N/m or N m/rad], damper [N s/m or N m s/rad],
+    the target they pull the forearm to [m or rad]."""
+
+    stiffness: float
+    damping: float
+    target: float
+
+
+@dataclass
+class ArmPersonLoop:
+    """The simulated arm holding the person's forearm. World frame = the gripper's frame at
+    the start; pose (x, y, z, yaw)."""
+
+    lateral: PersonAxis
+    twist_axis: PersonAxis
+
+    def __post_init__(self):
+        self.pose = np.zeros(4)          # x, y, z [m], yaw [rad]
+        self.rate = np.zeros(4)          # their time derivatives
+
+    def step(self, twist, dt: float):
+        """Hold the twist [vx, vy, vz, wx, wy, wz] (gripper frame) for dt seconds."""
+        twist = np.asarray(twist, dtype=float)
+        c, s = math.cos(self.pose[3]), math.sin(self.pose[3])
+        vx, vy, vz = twist[:3]
+        self.rate = np.array([c * vx - s * vy, s * vx + c * vy, vz, twist[5]])
+        self.pose = self.pose + self.rate * dt
+
+    def world_force(self) -> float:
+        person = self.lateral
+        return person.stiffness * (person.target - self.pose[0]) - person.damping * self.rate[0]
+
+    def torque(self) -> float:
+        return (self.twist_axis.stiffness * (self.twist_axis.target - self.pose[3])
+                - self.twist_axis.damping * self.rate[3])
+
+    def wrench(self) -> np.ndarray:
+        """The person's wrench on the gripper, gripper frame [Fx, Fz, Tz]."""
+        return np.array([self.world_force() * math.cos(self.pose[3]), 0.0, self.torque()])
+
+    def errors(self) -> np.ndarray:
+        """Tracking errors [m, rad]: target minus pose, lateral and yaw."""
+        return np.array([self.lateral.target - self.pose[0], self.twist_axis.target - self.pose[3]])
+
+
+def time_constant(gain: float, person: PersonAxis, cos2_min: float = 1.0) -> float:
+    """Upper bound of the loop's time constant (1 + K b) / (K k cos^2 psi_max) [s]."""
+    return (1.0 + gain * person.damping) / (gain * person.stiffness * cos2_min)
+
+
+def settling_time(gain: float, deadband: float, release: float, person: PersonAxis,
+                  start_error: float, max_speed: float, max_accel: float, cutoff_hz: float,
+                  transport_delay: float = 0.05, cos2_min: float = 1.0) -> float:
+    """T_settle = tau ln(k e0 / (r d)) + T_f + v0 / a + L (module docstring) [s]."""
+    if gain * person.damping >= 1.0 / release - 1.0:
+        raise ValueError(f'K b = {gain * person.damping:.2f} >= 1/r - 1: the arm may restart '
+                         'after it stops; the bound does not hold')
+    start_force = person.stiffness * abs(start_error)
+    if start_force <= deadband:
+        return 0.0
+    tau = time_constant(gain, person, cos2_min)
+    first_speed = gain * start_force
+    if first_speed > max_speed:
+        raise ValueError(f'the bound holds for an unsaturated law: K k e0 = {first_speed:.3f} '
+                         f'exceeds the speed limit {max_speed}')
+    return (tau * math.log(start_force / (release * deadband)) + 1.0 / (2.0 * math.pi * cutoff_hz)
+            + first_speed / max_accel + transport_delay)
+
+
+def tracking_error_bound(gain: float, deadband: float, release: float, person: PersonAxis,
+                         cos_min: float = 1.0) -> float:
+    """|e_final| < r d (1 + K b) / (k cos psi_max) [m or rad]."""
+    return release * deadband * (1.0 + gain * person.damping) / (person.stiffness * cos_min)

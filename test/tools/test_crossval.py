@@ -1,0 +1,45 @@
+"""Leave-one-recording-out evaluation: a recording never feeds its own test."""
+import subprocess
+import sys
+
+import numpy as np
+
+from force_estimator.intent import intent_scores
+from force_estimator.training import cross_validate
+from gripper_model.description import load_description
+from phri_tools.recordings import load_recordings
+from test.support.paths import REPO
+
+TWO_FINGER_BAGS = [REPO / 'bags' / 'synthetic' / 'uma_2f_cross_full',
+                   REPO / 'bags' / 'synthetic' / 'uma_2f_circle_ideal']
+
+
+def test_each_recording_is_estimated_by_a_model_that_never_saw_it():
+    description = load_description('uma_2f_rigid')
+    recordings = load_recordings(TWO_FINGER_BAGS, description)
+    assert all(r.current is not None for r in recordings)      # the 2-finger bags carry servo data
+    predictions, models = cross_validate(recordings, description, 'learned')
+    for r in recordings:
+        assert r.name not in models[r.name].training['recordings']
+        assert models[r.name].spec.actuators                   # current and PWM among the features
+        assert predictions[r.name].shape == r.truth.shape and np.isfinite(predictions[r.name]).all()
+
+
+def test_phri_evaluate_cv_prints_the_comparison_and_intent_tables():
+    run = subprocess.run([sys.executable, '-m', 'phri_tools.cli', 'evaluate', '--cv', '--gripper',
+                          'uma_2f_rigid', '--methods', 'learned', *map(str, TWO_FINGER_BAGS)],
+                         cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert 'leave-one-recording-out over 2 recordings of uma_2f_rigid' in run.stdout
+    assert [line.split()[0] for line in run.stdout.splitlines() if 'binary' in line and '%' in line] == ['learned']
+    assert 'uma_2f_cross_full' in run.stdout
+
+
+def test_intent_scores_of_a_perfect_and_of_a_mirrored_estimate():
+    angle = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    truth = np.stack([5 * np.cos(angle), 5 * np.sin(angle), np.zeros_like(angle)], axis=1)
+    perfect = intent_scores(truth, truth)
+    assert perfect.binary_accuracy == 1.0 and perfect.four_way_accuracy == 1.0
+    assert perfect.angle_error_deg < 1e-12 and perfect.magnitude_error_n < 1e-12
+    mirrored = intent_scores(truth * [-1, 1, 1], truth)       # left and right swapped
+    assert mirrored.binary_accuracy == 0.0 and mirrored.magnitude_error_n == 0.0
