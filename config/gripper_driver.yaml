@@ -2,6 +2,7 @@
 # `--ros-args --params-file`. Descriptions, units and ranges: `ros2 param describe`.
 gripper_driver:
   ros__parameters:
+    autostart: true
     backend: ''
     baud: 0
     close_current: 0.5

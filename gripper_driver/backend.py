@@ -1,6 +1,6 @@
 """The node's backend interface: what delivers samples and executes grasp commands.
 
-A backend is any object with these four methods (see `Backend`); the node picks one by
+A backend is any object with these five methods (see `Backend`); the node picks one by
 its `backend` parameter. `serial_backend.SerialBackend` talks to hardware; a simulator
 backend delivers simulated samples through the same interface.
 """
@@ -58,6 +58,10 @@ class Backend(Protocol):
     def start(self, on_sample: Callable[[Sample], None]) -> None:
         """Begin delivering samples: on_sample(Sample) from any thread, one call per sample,
         never the same sample twice. Returns at once (a missing device is not an error)."""
+
+    def relax(self) -> None:
+        """Leave the actuators relaxed and keep delivering samples; raises BackendError
+        when the command could not be sent."""
 
     def stop(self) -> None:
         """Leave the actuators safe (relaxed or zero PWM) and stop delivering. Idempotent."""

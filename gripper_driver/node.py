@@ -1,15 +1,29 @@
 """gripper_driver node: the gripper's proprioception onto topics, ~/grip onto the actuators.
 
-Publishes, one set per sample, stamped with the time the sample was taken:
+A managed (lifecycle) node:
+  configure   load the description, open the port (or start the simulator): samples flow
+              in, nothing is published yet
+  activate    publish every sample
+  deactivate  relax the servos, stop publishing (the port stays open)
+  cleanup     close the port (stop the simulator); shutdown does the same from any state
+`autostart` (default true) configures and activates it at start-up, so a plain
+`ros2 run phri_gripper gripper_driver` streams at once; a configuration it cannot run with
+is then one fatal log line and exit code 1. With autostart false a failed configure is
+one error line and the node stays unconfigured (the lifecycle services answer false).
+
+Publishes while active, one set per sample, stamped with the time the sample was taken:
   joint_states      (sensor_msgs/JointState) position of every joint of the description;
                     velocity from a causal moving average (size `velocity_window`) of
                     discrete differences, empty at the first sample of a segment
   actuator_current  (JointState, effort = present current [A]) when the backend reports it
   actuator_pwm      (JointState, effort = PWM duty ratio) when the backend reports it
-  /diagnostics      link state, sample rate, dropped samples by cause, last error, time
-                    since the last sample
-Service ~/grip (std_srvs/SetBool): true closes with the configured grasp command, false
-opens. On shutdown the backend leaves the servos safe (relaxed / zero PWM).
+The three take the contract's QoS, which the standard overrides change, e.g.
+`-p qos_overrides./gripper/joint_states.publisher.reliability:=best_effort`.
+  /diagnostics      in every state: lifecycle state, link state, sample rate, dropped
+                    samples by cause, last error, time since the last sample; hardware_id
+                    is the port (or `sim`)
+Service ~/grip (std_srvs/SetBool), while active: true closes with the configured grasp
+command, false opens. On shutdown the backend leaves the servos safe (relaxed / zero PWM).
 
 Backends. The `backend` parameter picks a factory from BACKENDS: a function
 `factory(description, parameters, grasp, logger, now_ns) -> Backend` that takes the node's
@@ -18,19 +32,21 @@ parameter values as a plain dict and returns a `gripper_driver.backend.Backend`:
                     Sample(stamp_ns, joints (n_fingers, 3) [θa, θ1, θ2] rad,
                     current (n_fingers,) A or None, pwm (n_fingers,) duty or None,
                     device_time s or None)
+  relax()           leave the actuators relaxed, keep delivering; raises BackendError
   stop()            leave the actuators safe, stop delivering (idempotent)
   grip(close)       -> message; raises BackendError if the command could not be sent
   diagnostics()     -> (level OK/WARN/ERROR, summary, {key: value})
-Factories raise BackendError for a configuration they cannot run; the node then logs a
-fatal line and exits with 1.
+Factories raise BackendError for a configuration they cannot run.
 """
 import sys
+import threading
 import time
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
@@ -38,7 +54,7 @@ from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
 from msg_conventions.ros import Health, RateMeter, contract_qos, ns_to_stamp, run_node, wrench_msg
 
-from .backend import WARN, BackendError, GraspCommand, Sample
+from .backend import ERROR, WARN, BackendError, GraspCommand, Sample
 from .joints import JointCompleter
 from .protocols import PROTOCOLS
 from .serial_backend import serial_backend
@@ -64,6 +80,8 @@ PARAMETERS = {
     'velocity_window': (3, 'moving-average size of the joint-velocity filter (samples)'),
     'velocity_max_gap': (0.1, 'a longer time step between samples restarts the velocity filter [s]'),
     'diagnostics_period': (1.0, 'seconds between /diagnostics reports'),
+    'autostart': (True, 'configure and activate at start-up (false: wait for the lifecycle '
+                        'services, e.g. ros2 lifecycle set)'),
     **SIM_PARAMETERS,
 }
 
@@ -71,54 +89,134 @@ PARAMETERS = {
 BACKENDS = {'serial': serial_backend, 'sim': sim_backend}
 
 
-class GripperDriverNode(Node):
+SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+
+
+class GripperDriverNode(LifecycleNode):
 
     def __init__(self):
         super().__init__('gripper_driver')
         self.backend = None
+        self.state = 'unconfigured'
         for name, (default, doc) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(description=doc, read_only=True))
-        self.description = load_description(self.param('gripper'))
         self.frame_id = self.param('frame_id')
-        self.grasp = GraspCommand(self.param('close_mode'), self.param('close_pwm'),
-                                  self.param('close_current'), self.param('open_pwm'))
-        self.n_fingers = self.description.n_fingers
-        self.joint_names = list(names.joint_names(self.n_fingers))
-        self.actuator_names = list(names.actuator_joint_names(self.n_fingers))
-        try:
-            self.velocity = VelocityFilter(self.param('velocity_window'), self.param('velocity_max_gap'))
-        except ValueError as exc:
-            raise BackendError(f'velocity_window: {exc}') from exc
-        self.complete = JointCompleter(self.description)
-
-        qos = contract_qos()
-        self.joint_states = self.create_publisher(JointState, names.JOINT_STATES, qos)
-        self.actuator_current = self.create_publisher(JointState, names.ACTUATOR_CURRENT, qos)
-        self.actuator_pwm = self.create_publisher(JointState, names.ACTUATOR_PWM, qos)
-        self.create_service(SetBool, '~/grip', self.on_grip)
-        self.health = Health(self, 'driver', self.param('diagnostics_period'), self.report)
-
+        self.backend_name = self.param('backend') or ('serial' if self.param('port') else 'sim')
+        self.description = None
+        self.publishers_ = []
         self.published = 0
         self.dropped: dict[str, int] = {}
         self.last_error = ''
         self._last_sample_time = None
         self._rate = RateMeter()
+        # Held while a sample is published and while streaming starts or stops, so that
+        # nothing is published once deactivate has returned.
+        self._streaming_lock = threading.Lock()
+        self._streaming = False
+        self.create_service(SetBool, '~/grip', self.on_grip)
+        self.health = Health(self, 'driver', self.param('diagnostics_period'), self.report)
+        if self.param('autostart'):
+            if self.trigger_configure() != SUCCESS:
+                raise BackendError(self.last_error)
+            self.trigger_activate()
 
-        backend_name = self.param('backend') or ('serial' if self.param('port') else 'sim')
-        if backend_name == 'serial' and not self.param('port'):
+    @property
+    def hardware_id(self) -> str:
+        return 'sim' if self.backend_name == 'sim' else self.param('port')
+
+    # ------------------------------------------------------------------ lifecycle
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        try:
+            self.configure()
+        except (DescriptionError, BackendError) as exc:
+            self.last_error = str(exc)
+            if not self.param('autostart'):
+                self.get_logger().error(f'cannot configure: {exc}')
+            self.release()
+            return FAILURE
+        self.state = 'inactive'
+        self.get_logger().info(
+            f'driving {self.description.name} ({self.n_fingers} fingers) with the '
+            f'{self.backend_name} backend ({self.hardware_id})')
+        return SUCCESS
+
+    def configure(self):
+        self.description = load_description(self.param('gripper'))
+        self.grasp = GraspCommand(self.param('close_mode'), self.param('close_pwm'),
+                                  self.param('close_current'), self.param('open_pwm'))
+        self.n_fingers = self.description.n_fingers
+        self.joint_names = list(names.joint_names(self.n_fingers))
+        self.actuator_names = list(names.actuator_joint_names(self.n_fingers))
+        self.velocity = self.new_velocity_filter()
+        self.complete = JointCompleter(self.description)
+        if self.backend_name == 'serial' and not self.param('port'):
             raise BackendError('backend serial needs a port (e.g. -p port:=/dev/ttyACM0)')
-        if backend_name not in BACKENDS:
-            raise BackendError(f'unknown backend {backend_name!r}; expected one of {sorted(BACKENDS)}')
-        self.backend_name = backend_name
+        if self.backend_name not in BACKENDS:
+            raise BackendError(f'unknown backend {self.backend_name!r}; expected one of {sorted(BACKENDS)}')
         values = {name: self.param(name) for name in PARAMETERS}
-        self.backend = BACKENDS[backend_name](
+        self.backend = BACKENDS[self.backend_name](
             self.description, values, self.grasp, logger=self.get_logger(),
             now_ns=lambda: self.get_clock().now().nanoseconds)
-        self.ground_truth = (self.create_publisher(WrenchStamped, names.GROUND_TRUTH_WRENCH, qos)
-                             if backend_name == 'sim' else None)
+        self.joint_states = self.sensor_publisher(JointState, names.JOINT_STATES)
+        self.actuator_current = self.sensor_publisher(JointState, names.ACTUATOR_CURRENT)
+        self.actuator_pwm = self.sensor_publisher(JointState, names.ACTUATOR_PWM)
+        self.ground_truth = (self.sensor_publisher(WrenchStamped, names.GROUND_TRUTH_WRENCH)
+                             if self.backend_name == 'sim' else None)
         self.backend.start(self.on_sample)
-        self.get_logger().info(
-            f'driving {self.description.name} ({self.n_fingers} fingers) with the {backend_name} backend')
+
+    def new_velocity_filter(self) -> VelocityFilter:
+        try:
+            return VelocityFilter(self.param('velocity_window'), self.param('velocity_max_gap'))
+        except ValueError as exc:
+            raise BackendError(f'velocity_window: {exc}') from exc
+
+    def sensor_publisher(self, msg_type, topic):
+        """A lifecycle publisher with the contract's QoS, open to the standard overrides."""
+        publisher = self.create_lifecycle_publisher(
+            msg_type, topic, contract_qos(),
+            qos_overriding_options=QoSOverridingOptions.with_default_policies())
+        self.publishers_.append(publisher)
+        return publisher
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        result = super().on_activate(state)          # the lifecycle publishers
+        with self._streaming_lock:
+            self.velocity = self.new_velocity_filter()   # no velocity across the pause
+            self._streaming = True
+        self.state = 'active'
+        return result
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        with self._streaming_lock:
+            self._streaming = False
+        try:
+            self.backend.relax()
+        except BackendError as exc:
+            self.last_error = f'could not relax the servos: {exc}'
+            self.get_logger().warning(self.last_error)
+        self.state = 'inactive'
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        self.release()
+        self.state = 'unconfigured'
+        return SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        with self._streaming_lock:
+            self._streaming = False
+        self.release()
+        self.state = 'finalized'
+        return SUCCESS
+
+    def release(self):
+        """Stop the backend (servos safe, port closed) and drop the publishers."""
+        if self.backend is not None:
+            self.backend.stop()
+            self.backend = None
+        for publisher in self.publishers_:
+            self.destroy_lifecycle_publisher(publisher)
+        self.publishers_ = []
 
     def param(self, name):
         return self.get_parameter(name).value
@@ -126,7 +224,9 @@ class GripperDriverNode(Node):
     def on_sample(self, sample: Sample):
         """Called by the backend, from its own thread, once per sample."""
         try:
-            self.publish_sample(sample)
+            with self._streaming_lock:
+                if self._streaming:
+                    self.publish_sample(sample)
         except Exception:
             # Ctrl-C shuts the context down before main() stops the backend: a sample in
             # flight then has nowhere to go, which is no error
@@ -161,6 +261,10 @@ class GripperDriverNode(Node):
         self.health.log_first(cause, f'dropping samples ({cause}): {detail}')
 
     def on_grip(self, request, response):
+        if self.state != 'active':
+            response.success = False
+            response.message = f'the driver is {self.state}: ~/grip needs it active'
+            return response
         try:
             response.message = self.backend.grip(bool(request.data))
             response.success = True
@@ -173,23 +277,31 @@ class GripperDriverNode(Node):
     def report(self):
         now = time.monotonic()
         rate = self._rate.rate(self.published, now)
-        level, summary, backend_values = self.backend.diagnostics()
-        age = None if self._last_sample_time is None else now - self._last_sample_time
-        if age is None or age > 1.0:
-            level = max(level, WARN)
-            summary = f'{summary}; no sample for {"ever" if age is None else f"{age:.1f} s"}'
-        values = {'backend': self.backend_name, 'gripper': self.description.name,
-                  'samples_published': self.published, 'sample_rate_hz': f'{rate:.1f}',
-                  'seconds_since_last_sample': 'never' if age is None else f'{age:.3f}'}
-        values.update(backend_values)
+        values = {'lifecycle_state': self.state, 'backend': self.backend_name,
+                  'gripper': self.description.name if self.description else self.param('gripper'),
+                  'samples_published': self.published, 'sample_rate_hz': f'{rate:.1f}'}
+        if self.backend is None:
+            level, summary = (ERROR, f'not configured: {self.last_error}') if self.last_error \
+                else (WARN, f'{self.state}: no port open, nothing published')
+        else:
+            level, summary, backend_values = self.backend.diagnostics()
+            age = None if self._last_sample_time is None else now - self._last_sample_time
+            if self.state != 'active':
+                summary = f'{summary}; {self.state}: not publishing'
+            elif age is None or age > 1.0:
+                level = max(level, WARN)
+                summary = f'{summary}; no sample for {"ever" if age is None else f"{age:.1f} s"}'
+            values['seconds_since_last_sample'] = 'never' if age is None else f'{age:.3f}'
+            values.update(backend_values)
         values.update({f'dropped_{cause}': n for cause, n in sorted(dict(self.dropped).items())})
         if self.last_error:
             values['last_node_error'] = self.last_error
-        return level, summary, self.description.name, values
+        return level, summary, self.hardware_id, values
 
     def destroy_node(self):
-        if self.backend is not None:
-            self.backend.stop()      # the actuators safe before the node goes
+        with self._streaming_lock:
+            self._streaming = False
+        self.release()      # the actuators safe before the node goes
         super().destroy_node()
 
 

@@ -38,6 +38,10 @@ class SerialBackend:
                                **self._link_options)
         self.link.start()
 
+    def relax(self):
+        if self.link is None or not self.link.write(self.protocol.relax()):
+            raise BackendError(self.link.last_error if self.link else 'backend not started')
+
     def stop(self):
         if self.link is None:
             return

@@ -86,6 +86,10 @@ class SimBackend:
         with self.lock:
             self.sim.grip(False)
 
+    def relax(self):
+        with self.lock:
+            self.sim.grip(False)        # the simulated servos relax by opening
+
     def grip(self, close: bool) -> str:
         with self.lock:
             self.sim.grip(bool(close))

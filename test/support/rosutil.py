@@ -120,6 +120,9 @@ class TestNode:
 
 
 AUTOMATIC_PARAMETERS = {'use_sim_time', 'start_type_description_service'}
+# rclpy's own QoS override parameters (`qos_overrides./gripper/joint_states.publisher.depth`):
+# they name the resolved topic, so they depend on the namespace, not on the node's defaults.
+QOS_OVERRIDES = 'qos_overrides.'
 
 
 def node_parameters(tn: TestNode, node: str, timeout: float = 15.0) -> dict:
@@ -134,6 +137,6 @@ def node_parameters(tn: TestNode, node: str, timeout: float = 15.0) -> dict:
         assert tn.wait_until(future.done, timeout), f'{node}/{name} did not answer'
         return future.result()
     listed = call(ListParameters, 'list_parameters', ListParameters.Request()).result.names
-    listed = sorted(set(listed) - AUTOMATIC_PARAMETERS)
+    listed = sorted(n for n in set(listed) - AUTOMATIC_PARAMETERS if not n.startswith(QOS_OVERRIDES))
     values = call(GetParameters, 'get_parameters', GetParameters.Request(names=listed)).values
     return {name: parameter_value_to_python(value) for name, value in zip(listed, values)}
