@@ -107,7 +107,7 @@ def latency_figures(rate: float, seconds: float, depth: int):
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
-    from msg_conventions.ros import contract_qos
+    from msg_conventions.ros import contract_qos, stamp_to_ns
     from test.support.rosutil import NodeProcess
 
     count = int(rate * seconds)
@@ -119,7 +119,7 @@ def latency_figures(rate: float, seconds: float, depth: int):
 
         def on_joint_state(msg):
             now = time.monotonic_ns()
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            stamp = stamp_to_ns(msg.header.stamp)
             received.setdefault(int(round(np.degrees(msg.position[2]) * 100)), (now, stamp))
 
         qos = contract_qos()
