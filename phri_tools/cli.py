@@ -16,7 +16,7 @@ from force_estimator.training import REGRESSOR_KINDS, TrainingError
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
 
-from . import synth
+from . import play, record, synth
 from .bagio import BagError
 from .metrics import INTENT_HEADING, format_table, intent_line, wrench_metrics
 
@@ -161,6 +161,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('synth', help='simulate a grasp and write a bag with ground truth')
     synth.add_arguments(p)
     p.set_defaults(func=synth.run)
+
+    # Live topics: their own modules (rclpy is imported only when they run).
+    p = sub.add_parser('record', help='record live topics into a bag until Ctrl-C')
+    record.add_arguments(p)
+    p.set_defaults(func=record.run)
+    p = sub.add_parser('play', help='republish a bag with its recorded timing and QoS')
+    play.add_arguments(p)
+    p.set_defaults(func=play.run)
 
     p = sub.add_parser('demo', help='replay a real recording through the force_estimator node')
     p.add_argument('--bag', default=None, help='bag to replay (default: bags/real/interT1 under the working directory)')
