@@ -113,6 +113,34 @@ def test_a_model_for_another_gripper_or_layout_is_refused(hybrid_file, tmp_path)
         load_model(tampered, FOUR)
 
 
+def _changed_descriptions():
+    """FOUR with one thing changed that changes what the features mean, each in turn."""
+    g, layout = FOUR.geometry, list(FOUR.layout)
+    swapped = dataclasses.replace(layout[0], side=-layout[0].side)
+    moved = dataclasses.replace(layout[3], y=layout[3].y + 0.005)
+    return {
+        'contact threshold': dataclasses.replace(FOUR, contact_threshold=FOUR.contact_threshold + 0.005),
+        'layout side': dataclasses.replace(FOUR, layout=(swapped, *layout[1:])),
+        'layout position': dataclasses.replace(FOUR, layout=(*layout[:3], moved)),
+        'geometry': dataclasses.replace(FOUR, geometry=dataclasses.replace(g, psi=g.psi + 0.01)),
+        'return spring': dataclasses.replace(
+            FOUR, return_spring=dataclasses.replace(FOUR.return_spring, stiffness=FOUR.return_spring.stiffness + 1)),
+        'elastic link rest': dataclasses.replace(
+            FOUR, elastic_link=dataclasses.replace(FOUR.elastic_link, rest_length=0.058)),
+        'finger type': dataclasses.replace(FOUR, finger_type='rigid'),
+        'measured joints': dataclasses.replace(FOUR, measured_joints=('actuator', 'distal')),
+    }
+
+
+@pytest.mark.parametrize('change', sorted(_changed_descriptions()))
+def test_a_model_for_a_changed_description_is_refused_whatever_changed(hybrid_file, change):
+    # Each of these moves the analytical features the model was trained on: the contact
+    # threshold decides which fingers count, the layout the sign and lever of each finger.
+    path, _ = hybrid_file
+    with pytest.raises(ModelFileError, match='parameters changed'):
+        load_model(path, _changed_descriptions()[change])
+
+
 def test_a_pickle_or_foreign_file_is_refused_without_running_it(tmp_path):
     class Boom:
         def __reduce__(self):

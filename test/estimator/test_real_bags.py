@@ -1,8 +1,14 @@
 """The analytical estimate on the authors' real recordings, and the offline tools on them.
 
-The acceptance bound: on the axis each recording exercises, our RMSE against
-ground truth is at most 1.1x the authors' baseline RMSE and our estimate correlates with
-theirs at r >= 0.95: an independent implementation of the same model lands where theirs did.
+Where the model is the same, our estimate is the authors' own, sample for sample: their
+forces to 1e-4 N (they logged single-precision values: 16 N carries ~1e-6 N of rounding,
+and the angles they started from less; the worst difference measured is 2.2e-5 N) and
+their torque to 1e-5 N·m, in the interaction recordings after the one known difference,
+their pair distance D = 0.075 m where we use the published 0.080 m (docs/model.md): their
+torque is ours times 0.075 / 0.080 there. A bug of a few per cent anywhere in the model
+breaks this by orders of magnitude more than the tolerance. The acceptance bound on top:
+on the axis each recording exercises, our RMSE against ground truth is at most 1.1x the
+authors' baseline RMSE and our estimate correlates with theirs at r >= 0.95.
 """
 import subprocess
 import sys
@@ -26,6 +32,8 @@ EXERCISED = {'interY1': 0, 'interY2': 0, 'interT1': 2, 'interT2': 2, 'interT3': 
 FOUR_FINGER = load_description('taislab_4f_compliant')
 GT = names.bag_topic(names.GROUND_TRUTH_WRENCH)
 BASELINE = names.bag_topic(names.BASELINE_WRENCH)
+FORCE_TOLERANCE, TORQUE_TOLERANCE = 1e-4, 1e-5      # N, N·m (module docstring)
+AUTHORS_PAIR_DISTANCE = {'inter': 0.075, 'compl': 0.080}   # m, what their live estimate used
 
 
 @pytest.mark.parametrize('bag_name', sorted(EXERCISED))
@@ -36,6 +44,11 @@ def test_analytical_lands_where_the_authors_did(bag_name):
     baseline = result.bag.wrench_at_samples(BASELINE)[:, axis]
     ours = result.wrench[:, axis]
     assert result.valid.all()
+    theirs = result.bag.wrench_at_samples(BASELINE)
+    ours_d = np.ptp([place.y for place in FOUR_FINGER.layout])          # 0.080 m
+    torque_scale = AUTHORS_PAIR_DISTANCE[bag_name[:5]] / ours_d
+    np.testing.assert_allclose(result.wrench[:, :2], theirs[:, :2], rtol=0, atol=FORCE_TOLERANCE)
+    np.testing.assert_allclose(torque_scale * result.wrench[:, 2], theirs[:, 2], rtol=0, atol=TORQUE_TOLERANCE)
     assert axis_metrics(ours, truth).rmse <= 1.1 * axis_metrics(baseline, truth).rmse
     assert axis_metrics(ours, baseline).correlation >= 0.95
 
