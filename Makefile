@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 
-.PHONY: venv test lint demo bench models clean
+.PHONY: venv test lint demo bench models mutation fuzz clean
 
 venv: $(STAMP)
 
@@ -32,6 +32,15 @@ demo: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m bench
+
+# Mutation testing of the ROS-free cores (about 20 minutes; not part of `make test`):
+# writes bench/results/mutation.md and ends with `mutation: K of N killed (P %)`.
+mutation: $(STAMP)
+	$(PY) -m bench.mutation
+
+# The fuzz tests with fresh random examples (`make test` runs them derandomised).
+fuzz: $(STAMP)
+	HYPOTHESIS_PROFILE=random $(PY) -m pytest -q -k fuzz test
 
 # The hybrid model shipped for the 4-finger gripper, trained on every real recording.
 models: $(STAMP)

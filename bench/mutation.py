@@ -2,9 +2,10 @@
 
 mutmut (configured in setup.cfg's [mutmut]) puts one small bug at a time into each core
 module and runs the fast tests that reach the mutated function; a mutant is killed when a
-test fails (or it runs past mutmut's timeout). This module runs mutmut from a clean
-`mutants/`, then scores each module: killed / (mutants - the equivalent ones listed, one by
-one with the reason, in bench/mutation_equivalent.yaml), and lists every survivor.
+test fails (or it runs past mutmut's timeout). This module generates every mutant in a
+clean `mutants/`, runs all of a module's mutants or, past a cap, every k-th (the report
+says which), then scores each module: killed / (mutants run - the equivalent ones listed,
+one by one with the reason, in bench/mutation_equivalent.yaml), and lists every survivor.
 An entry there applies only while its mutant still makes the same change (the line it
 names), so an exclusion cannot silently move to another mutant when the code changes.
 
@@ -15,12 +16,14 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import os
 import shutil
 import subprocess
 import sys
 import time
-from collections import defaultdict
+from dataclasses import dataclass, field
+from importlib.metadata import version
 from pathlib import Path
 
 import yaml
@@ -35,20 +38,48 @@ STRICT = {'compliance_controller/safety.py', 'compliance_controller/law.py'}
 TARGET, STRICT_TARGET = 85.0, 90.0
 KILLED = {1, 3, 24, -24, 36, 152, 255}  # a failing test, or mutmut's timeout
 STATUS = {0: 'survived', 5: 'no test reaches it', 33: 'no test reaches it', None: 'not run'}
+CAP, STRICT_CAP = 40, 150     # mutants run per module (see report())
 
 
-def run_mutmut() -> float:
-    """A clean run of mutmut; returns its wall time in seconds."""
+def generate_mutants() -> dict[str, list[str]]:
+    """Write every mutant of the configured modules into mutants/ (as `mutmut run` does
+    first); returns {module path: [mutant names]}."""
+    from mutmut.__main__ import create_mutants
+    from mutmut.configuration import config
+    from mutmut.utils.file_utils import copy_also_copy_files, copy_src_dir
     shutil.rmtree(MUTANTS, ignore_errors=True)
     MUTANTS.mkdir()
+    cwd = os.getcwd()
+    os.chdir(REPO)
+    try:
+        config()
+        with contextlib.redirect_stdout(io.StringIO()):
+            copy_src_dir()
+            copy_also_copy_files()
+            create_mutants(os.cpu_count() or 2)
+    finally:
+        os.chdir(cwd)
+    return {module: sorted(codes, key=_natural) for module, codes in load_results().items()}
+
+
+def sample(names: list[str], cap: int) -> list[str]:
+    """All of a module's mutants, or every k-th in source order when there are more than
+    `cap` (evenly over the module's functions; deterministic, so every run tests the same)."""
+    step = -(-len(names) // cap)
+    return names[::step]
+
+
+def run_mutmut(chosen: list[str]) -> float:
+    """Run mutmut on the chosen mutants; returns its wall time in seconds."""
     mutmut = Path(sys.executable).with_name('mutmut')
     start = time.monotonic()
     with open(LOG, 'w') as log:
-        done = subprocess.run([str(mutmut), 'run', '--max-children', str(os.cpu_count() or 2)],
+        done = subprocess.run([str(mutmut), 'run', '--max-children', str(os.cpu_count() or 2), *chosen],
                               cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
     elapsed = time.monotonic() - start
     if done.returncode != 0:
         sys.exit(f'mutmut run failed (exit {done.returncode}); its output is in {LOG}')
+    (MUTANTS / 'chosen.json').write_text(json.dumps(chosen))
     return elapsed
 
 
@@ -79,31 +110,44 @@ def changed_lines(diff: str) -> list[str]:
 
 
 def load_equivalent() -> dict[str, dict]:
-    return yaml.safe_load(EQUIVALENT.read_text()) or {} if EQUIVALENT.exists() else {}
+    if not EQUIVALENT.exists():
+        return {}
+    return yaml.safe_load(EQUIVALENT.read_text()) or {}
 
 
-def score(results, equivalent):
-    """Per module: killed, counted, survivors [(name, diff)], excluded names, stale entries."""
-    rows, stale = {}, []
+@dataclass
+class ModuleScore:
+    mutants: int                  # generated
+    killed: int = 0
+    counted: int = 0              # run, less the equivalent ones
+    survivors: list = field(default_factory=list)    # (name, status, diff)
+    excluded: list = field(default_factory=list)
+
+    @property
+    def percent(self) -> float:
+        return 100.0 * self.killed / self.counted if self.counted else 100.0
+
+
+def score(results, chosen: set[str], equivalent) -> tuple[dict[str, ModuleScore], list]:
+    rows, applied = {}, set()
     for module, codes in results.items():
-        killed, survivors, excluded = 0, [], []
-        for name, code in sorted(codes.items(), key=lambda kv: _natural(kv[0])):
+        row = rows[module] = ModuleScore(len(codes))
+        for name in sorted((n for n in codes if n in chosen), key=_natural):
+            code = codes[name]
             if code in KILLED:
-                killed += 1
+                row.killed += 1
+                row.counted += 1
                 continue
             diff = mutant_diff(name, module)
             entry = equivalent.get(name)
             if entry and entry['line'].strip() in changed_lines(diff):
-                excluded.append(name)
+                row.excluded.append(name)
+                applied.add(name)
                 continue
-            survivors.append((name, STATUS.get(code, f'exit {code}'), diff))
-        rows[module] = (killed, len(codes) - len(excluded), survivors, excluded)
-    known = {name for codes in results.values() for name in codes}
-    for name, entry in equivalent.items():
-        applied = any(name in row[3] for row in rows.values())
-        if not applied:
-            stale.append((name, 'no such mutant' if name not in known else
-                          f'the mutant no longer changes `{entry["line"]}`' if results else ''))
+            row.counted += 1
+            row.survivors.append((name, STATUS.get(code, f'exit {code}'), diff))
+    stale = [(name, 'killed or not run now, or its mutant changes another line')
+             for name in equivalent if name not in applied]
     return rows, stale
 
 
@@ -116,36 +160,53 @@ def target_of(module: str) -> float:
     return STRICT_TARGET if module in STRICT else TARGET
 
 
-def report(rows, stale, elapsed: float | None, load: tuple[str, str]) -> list[str]:
-    lines = ['mutmut ' + _mutmut_version() + ' (setup.cfg [mutmut]: the modules and the tests it runs); '
-             'a mutant counts as killed when a test fails or it times out. Equivalent mutants '
-             'excluded one by one: bench/mutation_equivalent.yaml.', '']
-    if elapsed is not None:
-        lines += [f'Wall time of `mutmut run --max-children {os.cpu_count()}`: {elapsed / 60:.1f} min; '
-                  f'load average (1, 5, 15 min) before: {load[0]}, after: {load[1]} '
-                  '(the machine was shared with other work).', '']
-    lines += ['| module | killed | of | % | target | excluded as equivalent |', '|---|---|---|---|---|---|']
-    for module, (killed, counted, _, excluded) in rows.items():
-        pct = 100.0 * killed / counted if counted else 100.0
-        mark = 'met' if pct >= target_of(module) else '**not met**'
-        lines.append(f'| {module} | {killed} | {counted} | {pct:.1f} | {target_of(module):.0f} % {mark} '
-                     f'| {len(excluded)} |')
+def cap_of(module: str) -> int:
+    return STRICT_CAP if module in STRICT else CAP
+
+
+def _interval(killed: int, n: int) -> str:
+    """95 % Wilson interval of the kill rate, for a sampled module."""
+    if n == 0:
+        return ''
+    z, p = 1.96, killed / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return f'{100 * (centre - half):.0f}-{100 * min(1.0, centre + half):.0f} %'
+
+
+def report(rows: dict[str, ModuleScore], stale, elapsed: float, load: tuple[str, str]) -> list[str]:
+    lines = [f'mutmut {version("mutmut")}, configured in setup.cfg [mutmut] (modules, operators, tests); '
+             'the tests each module\'s mutants meet: test/support/mutation.py. A mutant is killed when '
+             'a test fails or it times out. Equivalent mutants are excluded one by one, each with its '
+             'reason: bench/mutation_equivalent.yaml.',
+             '',
+             f'Modules with more than {CAP} mutants ({STRICT_CAP} for the control law and the safety '
+             'supervisor) are scored on every k-th mutant in source order (k = mutants / cap, rounded '
+             'up), the same ones every run, to fit the run in 20 minutes on this machine; the last '
+             'column is then the 95 % interval of the whole module\'s kill rate.',
+             '',
+             f'Wall time: {elapsed / 60:.1f} min (mutmut on {os.cpu_count()} workers, after generating the '
+             f'mutants); load average (1, 5, 15 min) at the start: {load[0]}, at the end: {load[1]} '
+             '(the machine is shared with other work).',
+             '',
+             '| module | mutants | run | killed | % | target | excluded as equivalent | 95 % interval |',
+             '|---|---|---|---|---|---|---|---|']
+    for module, row in rows.items():
+        mark = 'met' if row.percent >= target_of(module) else '**not met**'
+        run = row.counted + len(row.excluded)
+        interval = _interval(row.killed, row.counted) if run < row.mutants else 'all run'
+        lines.append(f'| {module} | {row.mutants} | {run} | {row.killed} | {row.percent:.1f} '
+                     f'| {target_of(module):.0f} % {mark} | {len(row.excluded)} | {interval} |')
     if stale:
-        lines += ['', 'Entries of bench/mutation_equivalent.yaml that no longer apply (fix or remove them):', '']
+        lines += ['', 'Entries of bench/mutation_equivalent.yaml that did not apply (fix or remove them):', '']
         lines += [f'- `{name}`: {why}' for name, why in stale]
     lines += ['', '## Surviving mutants', '']
-    for module, (_, _, survivors, _) in rows.items():
-        if not survivors:
-            continue
-        lines += [f'### {module} ({len(survivors)})', '']
-        for name, status, diff in survivors:
-            lines += [f'`{name}` ({status})', '', '```diff', *diff.splitlines()[2:], '```', '']
+    for module, row in rows.items():
+        if row.survivors:
+            lines += [f'### {module} ({len(row.survivors)})', '']
+            for name, status, diff in row.survivors:
+                lines += [f'`{name}` ({status})', '', '```diff', *diff.splitlines()[2:], '```', '']
     return lines
-
-
-def _mutmut_version() -> str:
-    from importlib.metadata import version
-    return version('mutmut')
 
 
 def _load() -> str:
@@ -157,15 +218,19 @@ def main(argv=None):
     parser.add_argument('--report', action='store_true', help="re-score the last run's mutants/ only")
     args = parser.parse_args(argv)
     before = _load()
-    elapsed = None if args.report else run_mutmut()
-    if not MUTANTS.exists():
-        sys.exit('no mutants/: run without --report first')
-    rows, stale = score(load_results(), load_equivalent())
-    write_results('mutation', 'Mutation testing of the ROS-free cores',
-                  report(rows, stale, elapsed, (before, _load())))
-    killed = sum(row[0] for row in rows.values())
-    counted = sum(row[1] for row in rows.values())
-    below = [m for m, (k, n, _, _) in rows.items() if n and 100.0 * k / n < target_of(m)]
+    start = time.monotonic()
+    if args.report:
+        chosen = json.loads((MUTANTS / 'chosen.json').read_text())
+    else:
+        generated = generate_mutants()
+        chosen = [name for module, names in generated.items() for name in sample(names, cap_of(module))]
+        run_mutmut(chosen)
+    elapsed = time.monotonic() - start
+    rows, stale = score(load_results(), set(chosen), load_equivalent())
+    write_results('mutation', 'Mutation testing of the ROS-free cores', report(rows, stale, elapsed, (before, _load())))
+    killed = sum(row.killed for row in rows.values())
+    counted = sum(row.counted for row in rows.values())
+    below = [module for module, row in rows.items() if row.percent < target_of(module)]
     if below:
         print('below target: ' + ', '.join(below))
     print(f'mutation: {killed} of {counted} killed ({100.0 * killed / max(counted, 1):.1f} %)')

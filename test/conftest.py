@@ -10,6 +10,13 @@ os.environ.setdefault('PYTHONUNBUFFERED', '1')
 
 
 import pytest  # noqa: E402  (after the environment above, which must come first)
+from hypothesis import settings  # noqa: E402
+
+# Fuzz tests are derandomised by default (the same examples on every run, so CI and
+# `make test` cannot turn red by chance); `make fuzz` runs them with fresh random examples.
+settings.register_profile('derandomized', derandomize=True, database=None)
+settings.register_profile('random', derandomize=False)
+settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'derandomized'))
 
 
 @pytest.fixture(scope='module')
@@ -17,3 +24,15 @@ def frame_device(tmp_path_factory):
     """The C reference device of phri_frame_v1, compiled with the sanitizers."""
     from phri_tools.emulators import build_frame_device
     return build_frame_device(tmp_path_factory.mktemp('phri_frame'), sanitize=True)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under `make mutation`, a mutant meets only its module's fast tests (test/support/mutation.py)."""
+    mutant = os.environ.get('MUTANT_UNDER_TEST', '')
+    if '__mutmut_' not in mutant:
+        return
+    from test.support.mutation import tests_for_mutant
+    allowed = tests_for_mutant(mutant)
+    keep = [item for item in items if any(item.nodeid.startswith(prefix) for prefix in allowed)]
+    config.hook.pytest_deselected(items=[item for item in items if item not in keep])
+    items[:] = keep

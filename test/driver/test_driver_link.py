@@ -62,8 +62,9 @@ def test_v8_faults_pulled_cable_and_silence(tmp_path, degrees):
     recorder = Recorder()
     backend = v8_backend(path, recorder)      # started before the port exists
     assert wait_for(lambda: any('not available' in m for _, m in recorder.lines), 5)
-    time.sleep(0.35)                          # several retries happen meanwhile ...
-    assert sum('not available' in m for _, m in recorder.lines) == 1   # ... but one log line
+    failed_opens = set()                      # each failed open stamps last_error_time anew
+    assert wait_for(lambda: failed_opens.add(backend.link.last_error_time) or len(failed_opens) >= 4, 5)
+    assert sum('not available' in m for _, m in recorder.lines) == 1   # several retries, one log line
     port = PtyPort(path)
     emulator = V8Emulator(port, degrees, rate=200).start()
     try:
@@ -95,15 +96,16 @@ def test_v8_faults_pulled_cable_and_silence(tmp_path, degrees):
         port.plug()
         assert wait_for(lambda: backend.link.losses == 2 and len(recorder.samples) > before + 5, 2.0)
 
-        # a silent device: reported, and nothing is delivered while it is silent
+        # a silent device: reported, and nothing is delivered while it is silent: what
+        # arrives after the silence is only lines the device sent after it
         emulator.silent = True
-        time.sleep(0.05)
         assert wait_for(lambda: backend.link.state == SILENT, 2.5)
         during = len(recorder.samples)
-        time.sleep(0.3)
-        assert len(recorder.samples) == during, 'a sample was delivered while the device sent nothing'
+        resumed_at = len(emulator.sent)
         emulator.silent = False
-        assert wait_for(lambda: backend.link.state == CONNECTED and len(recorder.samples) > during)
+        assert wait_for(lambda: backend.link.state == CONNECTED and len(recorder.samples) > during + 5)
+        after = {v8_expected(line) for line in emulator.sent[resumed_at:]}
+        assert all(s in after for s in recorder.flat(during)), 'a sample was delivered while the device sent nothing'
     finally:
         backend.stop()
         wait_for(lambda: emulator.commands, 2.0)     # the emulator reads commands once a period
@@ -140,7 +142,7 @@ def test_c_device_agrees_and_every_corruption_is_dropped(tmp_path, frame_device)
                                         for s in recorder.samples[-20:]))
         finally:
             backend.stop()
-            time.sleep(0.1)
+            wait_for(lambda: device_log(log)[2][-1:] and device_log(log)[2][-1][0] == 0x13, 5)
     sent, bad, commands, _ = device_log(log)
     good = {}
     for fields in sent.values():
@@ -174,5 +176,12 @@ def test_c_device_relaxes_when_the_host_goes_silent(tmp_path, frame_device):
         assert wait_for(lambda: recorder.samples[-1].pwm[0] == pytest.approx(0.28))
         closes = [c for c in device_log(log)[2] if c[0] == 0x11]
         assert [c[3:7] for c in closes] == [[2800] * 4]
+        # while the host lives its heartbeats keep the device closing, however long: four
+        # watchdog timeouts by the device's own clock, and it never let go
+        closed_at = recorder.samples[-1].device_time
+        timeout = backend.protocol.heartbeat_timeout
+        assert wait_for(lambda: recorder.samples[-1].device_time >= closed_at + 4 * timeout, 5)
+        assert device_log(log)[3] == 0, 'the device relaxed by its watchdog while the host was alive'
+        assert recorder.samples[-1].pwm[0] == pytest.approx(0.28)
         backend.link.stop()            # the host dies: no relax, no more heartbeats
         assert wait_for(lambda: device_log(log)[3] == 1, 3.0)

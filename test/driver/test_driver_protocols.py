@@ -50,6 +50,23 @@ def test_v8_real_recording_round_trip_in_any_chunking(bag_lines):
     assert [d.device_time for d in decoded[:3]] == pytest.approx([0.02, 0.03, 0.04])
 
 
+def test_v8_after_a_reset_only_the_line_in_progress_is_lost(bag_lines):
+    """A reconnect resets the parser: what arrives up to the first line end may be the tail
+    of a line (or a whole one: the parser cannot tell), and only that is discarded; every
+    line after it is delivered, its device time counted from the reconnect."""
+    parser = make_protocol('taislab_v8', 4).parser()
+    parser.feed(b''.join(bag_lines[:10]) + bag_lines[10][:17])        # a line left half read
+    line = bag_lines[10]
+    for cut in (0, 1, line.index(b'\t') + 1, len(line) - 2, len(line) - 1):
+        parser.reset()
+        tail = line[cut:] + b''.join(bag_lines[11:20])
+        decoded = feed_in_chunks(parser, tail, [3] * (len(tail) // 3))
+        assert [flat(d) for d in decoded] == [v8_expected(lines) for lines in bag_lines[11:20]], cut
+        assert [d.device_time for d in decoded[:2]] == pytest.approx([0.02, 0.03])
+    # counted once per start that discarded bytes (a bare LF after the reconnect loses nothing)
+    assert parser.dropped == {'partial_first_line': 1 + 4}
+
+
 GOOD = v8_line([1.25] * 12)
 V8_FAULTS = {
     'garbage': b'\x00\xff\x13' + GOOD,

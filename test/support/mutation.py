@@ -1,0 +1,37 @@
+"""Which fast tests `make mutation` runs against the mutants of each core module.
+
+mutmut runs, for a mutant, the tests that reached the mutated function in its stats run;
+conftest narrows those to this module's own fast tests here, so that the whole run fits
+its 20 minutes (a mutant none of them kills counts as surviving, not as killed). Keys are
+module names; the longest matching prefix applies. Values are pytest node-id prefixes.
+"""
+REAL_BAGS_EQUALITY = 'test/estimator/test_real_bags.py::test_analytical_lands_where_the_authors_did'
+SIM = 'test/driver/test_sim_physics.py::'
+
+TESTS_FOR_MODULE = {
+    'gripper_model.description': ['test/model/test_descriptions.py'],
+    'gripper_model.kinematics': ['test/model/test_kinematics.py', 'test/estimator/test_analytical.py'],
+    'force_estimator.analytical': ['test/estimator/test_analytical.py', f'{REAL_BAGS_EQUALITY}[interT1]',
+                                   f'{REAL_BAGS_EQUALITY}[complY1]'],
+    'force_estimator.estimator': ['test/estimator/test_estimator.py'],
+    'force_estimator.features': ['test/estimator/test_features.py', 'test/estimator/test_learned_model.py'],
+    'force_estimator.learned': ['test/estimator/test_learned_model.py'],
+    'force_estimator.regressors': ['test/estimator/test_regressors.py', 'test/estimator/test_learned_model.py'],
+    'gripper_driver.protocols': ['test/driver/test_driver_protocols.py'],
+    'gripper_driver.link': ['test/driver/test_driver_link.py'],
+    'gripper_driver.sim': [
+        f'{SIM}test_ideal_simulation_is_recovered_by_the_analytical_model[push_x]',
+        f'{SIM}test_ideal_simulation_is_recovered_by_the_analytical_model[twist]',
+        f'{SIM}test_equilibrium_of_every_body_in_the_compliant_gripper[full]',
+        f'{SIM}test_equilibrium_and_five_bar_of_the_rigid_gripper[push_x]',
+        f'{SIM}test_realism', f'{SIM}test_grip', f'{SIM}test_gripper_offset', f'{SIM}test_a_push',
+        f'{SIM}test_bad_step'],
+    'compliance_controller': ['test/controller/test_controller_law.py', 'test/controller/test_controller_safety.py'],
+    'phri_tools.metrics': ['test/tools/test_metrics.py'],
+}
+
+
+def tests_for_mutant(mutant: str) -> list[str]:
+    """The node-id prefixes for a mutmut mutant name (module.function__mutmut_N)."""
+    matches = [m for m in TESTS_FOR_MODULE if mutant == m or mutant.startswith(m + '.')]
+    return TESTS_FOR_MODULE[max(matches, key=len)] if matches else []
