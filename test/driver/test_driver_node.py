@@ -1,7 +1,6 @@
 """The gripper_driver node in its own process, through real topics and services, over
 pseudo-terminals: the V8 emulator fed from a real recording, and the C reference device."""
 import math
-import time
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
@@ -65,7 +64,7 @@ def test_v8_node_publishes_what_the_firmware_sent_and_survives_a_pulled_cable(tm
             assert b'248,248,248,248\n' in emulator.commands     # close_pwm 0.28 x 885
 
             port.unplug()
-            time.sleep(0.5)
+            assert probe.wait_until(lambda: probe.diagnostics and probe.diagnostics[-1]['link_state'] != 'connected', 5)
             assert not probe.grip(True).success                  # the link is down: refused
             count = len(probe.joint_states)
             port.plug()
@@ -91,9 +90,17 @@ def test_v8_node_publishes_what_the_firmware_sent_and_survives_a_pulled_cable(tm
     assert_unique_increasing_stamps(probe.joint_states)
     assert len(probe.joint_states) <= len(emulator.sent)   # no line published twice
     assert not probe.current and not probe.pwm             # V8 reports angles only
-    for key in ('dropped_garbage', 'dropped_non_finite', 'dropped_field_count', 'sample_rate_hz',
-                'seconds_since_last_sample', 'last_error'):
-        assert key in report, key
+    # the report's values, not only its keys: one of each fault injected, the reconnect, a
+    # device that streams (at most its 100 lines a second), and the latest link error: the
+    # grip refused while the cable was out
+    assert (report['protocol'], report['port'], report['baud']) == ('taislab_v8', str(path), '500000')
+    assert report['dropped_garbage'] == '1' and report['dropped_non_finite'] == '1'
+    assert int(report['dropped_field_count']) >= 1          # 13 fields, and the cut line's merge
+    assert int(report['connects']) == 2 and int(report['link_losses']) == 1
+    assert 0.0 < float(report['sample_rate_hz']) <= 110.0
+    assert float(report['seconds_since_last_sample']) < 1.0
+    assert 'cannot send a command' in report['last_link_error'] and 'is not open' in report['last_link_error']
+    assert int(report['samples_decoded']) >= int(report['samples_published']) > 0
 
 
 def test_frame_node_publishes_actuator_topics_with_the_sample_stamp(tmp_path, frame_device):
@@ -104,7 +111,7 @@ def test_frame_node_publishes_actuator_topics_with_the_sample_stamp(tmp_path, fr
             assert probe.grip(True).success
             assert probe.wait_until(lambda: probe.pwm[-1].effort[0] == pytest.approx(0.28), 5)
             assert driver.stop() == 0, driver.text()
-        time.sleep(0.2)
+        assert probe.wait_until(lambda: (device_log(log)[2][-1:] or [[0]])[0][0] == 0x13, 5)   # relaxed
     sent, bad, commands, _ = device_log(log)
     assert bad
     expected = {frame_expected(f)[0]: frame_expected(f) for f in sent.values()}

@@ -119,14 +119,27 @@ def test_the_arm_follows_the_person_through_the_estimator():
             TwistStamped, names.TWIST_CMD,
             lambda m: twists.__setitem__(stamp_to_ns(m.header.stamp), twist_vector(m)), contract_qos())
         publisher = tn.node.create_publisher(JointState, names.JOINT_STATES, contract_qos())
+        assert tn.wait_matched(publisher, twist_subscription)
         enable = tn.node.create_client(SetBool, 'compliance_controller/enable')
         assert enable.wait_for_service(timeout_sec=15.0)
         future = enable.call_async(SetBool.Request(data=True))
         assert tn.wait_until(future.done, 10.0) and future.result().success
-        assert tn.wait_matched(publisher, twist_subscription)
-        tn.wait_until(lambda: False, 0.3)    # let the estimator's and controller's endpoints match
+        # Handshake through the whole chain: an open hand (a zero wrench, answered by a zero
+        # twist that leaves the controller's filter at rest) until its twist comes back: then
+        # the estimator's and the controller's endpoints have matched too. Retried within
+        # the stale timeout, and the run follows at once, so the input never goes stale.
+        first = sim.step(0.0, human_wrench=arm.damping_wrench(), gripper_pose_offset=arm.offset())  # the slow solve
+        open_hand = JointState(name=layout_names, position=[0.0] * len(layout_names))
+        for attempt in range(100):
+            open_hand.header.stamp = ns_to_stamp(START_NS - 10 ** 9 + attempt)
+            publisher.publish(open_hand)
+            if tn.wait_until(lambda a=attempt: START_NS - 10 ** 9 + a in twists, 0.2):
+                break
+        answer = twists.pop(START_NS - 10 ** 9 + attempt, None)
+        assert answer is not None and not np.any(answer), 'the chain never answered, or not at rest'
         for k in range(int((settle.max() + 1.0) / PERIOD)):
-            s = sim.step(k * PERIOD, human_wrench=arm.damping_wrench(), gripper_pose_offset=arm.offset())
+            s = first if k == 0 else sim.step(k * PERIOD, human_wrench=arm.damping_wrench(),
+                                              gripper_pose_offset=arm.offset())
             force, torque = arm.person(s.limb_displacement)
             stamp = START_NS + k * int(PERIOD * 1e9)
             msg = JointState(name=layout_names, position=s.joints.reshape(-1).tolist())
