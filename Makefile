@@ -45,7 +45,7 @@ fuzz: $(STAMP)
 # The hybrid model shipped for the 4-finger gripper, trained on every real recording.
 models: $(STAMP)
 	$(VENV)/bin/phri train --gripper taislab_4f_compliant --method hybrid \
-		--output models/taislab_4f_compliant_hybrid.npz bags/real/*/
+		--force --output models/taislab_4f_compliant_hybrid.npz bags/real/*/
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
-from rosbags.rosbag2.errors import ReaderError
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.stores.ros2_kilted import builtin_interfaces__msg__Time as Time
 from rosbags.typesys.stores.ros2_kilted import geometry_msgs__msg__Vector3 as Vector3
@@ -21,6 +20,7 @@ from msg_conventions import names
 from msg_conventions.joints import JointError, JointLayout
 from msg_conventions.pairing import values_at
 from msg_conventions.stamps import split_ns, to_ns
+from msg_conventions.untrusted import UntrustedInputError, clip, load_yaml
 
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
@@ -61,16 +61,43 @@ class GripperBag:
         return values_at(self.stamps_ns, *self.wrenches[topic])
 
 
+MAX_METADATA_BYTES = 1 << 20
+
+
 def _open(path) -> Reader:
     path = Path(path)
     if not path.exists():
         raise BagError(f'{path}: no such bag')
+    if path.is_dir():
+        if not (path / 'metadata.yaml').is_file():
+            raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml in the directory)')
+        try:      # rosbags parses it without limits: refuse aliases, depth and size first
+            load_yaml(path / 'metadata.yaml', MAX_METADATA_BYTES, 'bag metadata file')
+        except UntrustedInputError as exc:
+            raise BagError(str(exc)) from exc
     try:
         reader = Reader(path)
         reader.open()
-    except ReaderError as exc:
-        raise BagError(f'{path}: not a readable rosbag2 bag: {exc}') from exc
+    except Exception as exc:      # rosbags raises many kinds for a damaged bag: all say "unreadable"
+        raise BagError(f'{path}: not a readable rosbag2 bag: {clip(exc, 200)}') from exc
     return reader
+
+
+def _messages(reader: Reader, path, connections=None):
+    """reader.messages(), where a damaged chunk is a BagError (rosbags raises zstd, struct or
+    index errors, whatever the damage hit first)."""
+    iterator = reader.messages() if connections is None else reader.messages(connections=connections)
+    count = 0
+    while True:
+        try:
+            item = next(iterator)
+        except StopIteration:
+            return
+        except Exception as exc:
+            raise BagError(f'{path}: damaged bag, unreadable after {count} messages: '
+                           f'{type(exc).__name__}: {clip(exc)}') from exc
+        count += 1
+        yield item
 
 
 def header_stamp_ns(msg) -> int:
@@ -90,8 +117,13 @@ def read_topics(path, select) -> tuple[dict[str, str], dict[str, list]]:
         chosen = [c for c in reader.connections if select(c.topic, c.msgtype)]
         rows: dict[str, list] = {c.topic: [] for c in chosen}
         # (An empty connection list would make rosbags read every message.)
-        for conn, log_time, raw in reader.messages(connections=chosen) if chosen else ():
-            rows[conn.topic].append((log_time, TYPESTORE.deserialize_cdr(raw, conn.msgtype)))
+        for conn, log_time, raw in _messages(reader, path, chosen) if chosen else ():
+            try:
+                msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+            except Exception as exc:  # bytes that are not the message their topic declares
+                raise BagError(f'{path}: damaged message on {conn.topic} at log time {log_time}: '
+                               f'{type(exc).__name__}') from exc
+            rows[conn.topic].append((log_time, msg))
         return {c.topic: c.msgtype for c in reader.connections}, rows
     finally:
         reader.close()
@@ -188,7 +220,7 @@ def copy_with_topic(in_path, out_path, topic: str, msgtype: str, messages) -> in
                                              offered_qos_profiles=[CONTRACT_QOS])
             pending = sorted(messages, key=lambda m: m[0])
             k = 0
-            for conn, log_time, raw in reader.messages():
+            for conn, log_time, raw in _messages(reader, in_path):
                 while k < len(pending) and pending[k][0] <= log_time:
                     writer.write(new_conn, *pending[k])
                     k += 1

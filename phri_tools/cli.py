@@ -2,11 +2,14 @@
 
 Each subcommand is a module function `add_arguments(parser)` + `run(args) -> int`; errors
 the user can fix (a bag without the topic, a gripper that does not fit) print one line
-and exit 2, never a traceback.
+and exit 2, never a traceback. Outputs are written whole or not at all (`atomic`): Ctrl-C
+(exit 130) or a full disk leaves no partial file or bag, and says so.
 """
 import argparse
 import os
+import signal
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -17,10 +20,18 @@ from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
 
 from . import play, record, synth
+from .atomic import OutputError, atomic_output, check_output
 from .bagio import BagError
 from .metrics import INTENT_HEADING, format_table, intent_line, wrench_metrics
 
-USER_ERRORS = (BagError, DescriptionError, EstimatorError, TrainingError, ModelFileError)
+USER_ERRORS = (BagError, DescriptionError, EstimatorError, TrainingError, ModelFileError, OutputError)
+PLOT_FORMATS = ('png', 'pdf', 'svg')
+
+
+def _inputs(args, *paths) -> list:
+    """Every file or bag a command reads: none of them may be its output."""
+    named = [getattr(args, 'gripper', ''), getattr(args, 'model', ''), *paths]
+    return [p for p in named if p and Path(p).exists()]
 
 
 def _add_estimator_options(parser, default_method='analytical'):
@@ -33,9 +44,12 @@ def _add_estimator_options(parser, default_method='analytical'):
 
 def cmd_estimate(args) -> int:
     from .offline import estimate_bag, write_estimate
+    inputs = _inputs(args, args.in_bag)
+    check_output(args.out_bag, inputs, args.force, 'dir')
     description = load_description(args.gripper)
     result = estimate_bag(args.in_bag, description, args.method, args.model)
-    written = write_estimate(result, args.in_bag, args.out_bag, args.frame_id)
+    with atomic_output(args.out_bag, inputs, args.force, 'dir') as staging:
+        written = write_estimate(result, args.in_bag, staging, args.frame_id)
     dropped = ', '.join(f'{n} {cause}' for cause, n in sorted(result.dropped.items())) or 'none'
     print(f'{args.out_bag}: {written} wrenches for {len(result.valid)} joint_states samples '
           f'(dropped: {dropped})')
@@ -69,9 +83,9 @@ def cmd_evaluate(args) -> int:
         from .crossval import run_cross_validation
         return run_cross_validation(args)
     from .offline import estimate_bag
+    if args.plot:
+        _check_plot(args)
     description = load_description(args.gripper)
-    if args.plot and len(args.bags) > 1:
-        raise BagError('--plot draws one bag; name a single bag with it')
     for path in args.bags:
         if args.topic:
             bag, estimate = _recorded_estimate(path, args.topic, description)
@@ -90,9 +104,19 @@ def cmd_evaluate(args) -> int:
         if args.plot:
             from .plotting import plot_wrenches
             t = (bag.stamps_ns - bag.stamps_ns[0]) * 1e-9
-            plot_wrenches(args.plot, t, {'ground truth': truth, **estimates}, title=str(path))
+            with atomic_output(args.plot, _inputs(args, *args.bags), args.force) as staging:
+                plot_wrenches(staging, t, {'ground truth': truth, **estimates}, title=str(path),
+                              file_format=Path(args.plot).suffix[1:].lower())
             print(f'plot: {args.plot}')
     return 0
+
+
+def _check_plot(args):
+    if len(args.bags) > 1:
+        raise BagError('--plot draws one bag; name a single bag with it')
+    if Path(args.plot).suffix[1:].lower() not in PLOT_FORMATS:
+        raise OutputError(f'{args.plot}: --plot writes {", ".join(PLOT_FORMATS)}; name a file ending so')
+    check_output(args.plot, _inputs(args, *args.bags), args.force)
 
 
 def cmd_train(args) -> int:
@@ -100,10 +124,13 @@ def cmd_train(args) -> int:
     from force_estimator.training import fit
 
     from .recordings import load_recordings
+    inputs = _inputs(args, *args.bags)
+    check_output(args.output, inputs, args.force)
     description = load_description(args.gripper)
     recordings = load_recordings(args.bags, description)
     model = fit(recordings, description, args.method, args.regressor, args.seed)
-    save_model(args.output, model, {'training': model.training})
+    with atomic_output(args.output, inputs, args.force) as staging:
+        save_model(staging, model, {'training': model.training})
     print(f'{args.output}: {args.method} model ({model.training["regressor"]}) of {description.name}, '
           f'{len(model.spec.names())} features, trained on {model.training["samples"]} samples '
           f'of {len(recordings)} recordings')
@@ -122,13 +149,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('estimate', help='write IN_BAG plus /gripper/interaction_wrench to OUT_BAG')
     _add_estimator_options(p)
     p.add_argument('--frame-id', default=names.DEFAULT_FRAME)
+    p.add_argument('--force', action='store_true', help='replace OUT_BAG if it exists')
     p.add_argument('in_bag')
     p.add_argument('out_bag')
     p.set_defaults(func=cmd_estimate)
 
     p = sub.add_parser('evaluate', help='RMSE / MAE / correlation against ground_truth/wrench')
     _add_estimator_options(p)
-    p.add_argument('--plot', metavar='FILE.png', help='draw estimate, baseline and ground truth')
+    p.add_argument('--plot', metavar='FILE.png', help='draw estimate, baseline and ground truth '
+                   f'({", ".join(PLOT_FORMATS)})')
+    p.add_argument('--force', action='store_true', help='replace the --plot file if it exists')
     p.add_argument('--topic', default='', metavar='TOPIC',
                    help='evaluate the WrenchStamped estimate recorded on TOPIC in each bag (e.g. '
                         '/gripper/interaction_wrench from the node or `phri estimate`) instead of '
@@ -155,6 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
                         'none (default: forest for learned, linear for hybrid)')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--output', required=True, metavar='MODEL', help='model file to write (.npz)')
+    p.add_argument('--force', action='store_true', help='replace MODEL if it exists')
     p.add_argument('bags', nargs='+')
     p.set_defaults(func=cmd_train)
 
@@ -178,14 +209,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     np.seterr(all='ignore')
+    signal.signal(signal.SIGTERM, _interrupt)     # a kill cleans up like Ctrl-C
     try:
         return args.func(args)
     except USER_ERRORS as exc:
         print(f'phri {args.command}: error: {exc}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f'phri {args.command}: interrupted; no output was written', file=sys.stderr)
+        return 130
     except BrokenPipeError:
         # The reader went away (`phri evaluate ... | head`): stop quietly, as the Python
         # documentation recommends (stdout pointed at devnull so its final flush is silent).

@@ -16,6 +16,7 @@ from gripper_model.description import load_description
 from msg_conventions import names
 from msg_conventions.pairing import values_at
 
+from .atomic import atomic_output
 from .bagio import BagError, read_gripper_bag
 
 DEFAULT_BAG = Path('bags') / 'real' / 'interT1'   # from the repository root, as `make demo` runs
@@ -73,7 +74,11 @@ def run_demo(args) -> int:
         rows.append(('baseline (authors)', wrench_metrics(baseline, truth)))
     print(format_table(rows))
     t = (bag.stamps_ns - bag.stamps_ns[0]) * 1e-9
-    plot_wrenches(args.plot, t, {'ground truth': truth, 'baseline (authors)': baseline,
-                                 'force_estimator node': ours}, title=f'{bag_path.name}: interaction wrench')
+    Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+    # the demo's own plot, remade by every run: replaced (whole), never an input
+    with atomic_output(args.plot, [bag_path], force=True) as staging:
+        plot_wrenches(staging, t, {'ground truth': truth, 'baseline (authors)': baseline,
+                                   'force_estimator node': ours}, title=f'{bag_path.name}: interaction wrench',
+                      file_format=Path(args.plot).suffix[1:].lower() or None)
     print(f'plot: {Path(args.plot).resolve()}')
     return 0 if len(stamps) == len(messages) and node.returncode == 0 else 1

@@ -10,7 +10,7 @@ STYLES = {'ground truth': dict(color='black', lw=1.2),
           'baseline (authors)': dict(color='tab:red', lw=2.2, alpha=0.45)}
 
 
-def plot_wrenches(path, t, series: dict, title: str = ''):
+def plot_wrenches(path, t, series: dict, title: str = '', file_format: str | None = None):
     """series: label -> (n, 3) array or None, drawn in that order. One panel per wrench axis."""
     import matplotlib
     matplotlib.use('Agg')
@@ -28,5 +28,5 @@ def plot_wrenches(path, t, series: dict, title: str = ''):
     axes[-1].set_xlabel('time [s]')
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=90, format=file_format)
     plt.close(fig)

@@ -30,6 +30,7 @@ from gripper_model.description import GripperDescription, load_description
 from msg_conventions import names
 from msg_conventions.stamps import split_ns
 
+from .atomic import atomic_output, check_output
 from .bagio import CONTRACT_QOS, TYPESTORE, WRENCH_TYPE, BagError, wrench_cdr
 
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
@@ -137,14 +138,18 @@ def add_arguments(parser):
                         help="'full', 'ideal', or a comma list of servo_dynamics, friction, noise, "
                              "quantisation, person_variation (default: %(default)s)")
     parser.add_argument('--frame-id', default=names.DEFAULT_FRAME)
+    parser.add_argument('--force', action='store_true', help='replace OUT_BAG if it exists')
     parser.add_argument('out_bag')
 
 
+MAX_DURATION = 3600.0     # s: an hour of samples is already ~1 GB of bag
+MAX_RATE = 2000.0         # Hz: the fastest protocol delivers 500
+
+
 def run(args) -> int:
-    if not (args.duration > 0 and args.rate > 0):
-        raise BagError('--duration and --rate must be positive')
-    if Path(args.out_bag).exists():
-        raise BagError(f'{args.out_bag}: already exists; choose a new output path')
+    if not (0 < args.duration <= MAX_DURATION and 0 < args.rate <= MAX_RATE):
+        raise BagError(f'--duration must be in (0, {MAX_DURATION:g}] s and --rate in (0, {MAX_RATE:g}] Hz')
+    check_output(args.out_bag, [args.gripper if Path(args.gripper).exists() else None], args.force, 'dir')
     try:
         realism = Realism.parse(args.realism)
     except ValueError as exc:
@@ -154,7 +159,8 @@ def run(args) -> int:
         result = simulate(description, args.profile, args.seed, realism, args.duration, args.rate)
     except (SimulationError, ValueError) as exc:
         raise BagError(f'simulation failed: {exc}') from exc
-    written = write_bag(args.out_bag, result, args.frame_id)
+    with atomic_output(args.out_bag, [], args.force, 'dir') as staging:
+        written = write_bag(staging, result, args.frame_id)
     print(f'{args.out_bag}: {len(result.stamps_ns)} samples, {written} messages '
           f'({description.name}, {args.profile}, seed {args.seed}, realism {realism.label()})')
     return 0
