@@ -9,13 +9,15 @@ from typing import Protocol
 
 import numpy as np
 
-from gripper_model.description import GripperDescription
+from gripper_model.description import GripperDescription, SignalLimits
 from msg_conventions.names import JOINT_ROLES
 
 from .analytical import AnalyticalModel
 from .learned import ModelFileError, load_model
 
 METHODS = ('analytical', 'learned', 'hybrid')
+# Why a sample is dropped (the counters' keys in /diagnostics and in the tools' reports).
+NON_FINITE, OUT_OF_RANGE, NON_FINITE_ESTIMATE = 'non_finite', 'out_of_range', 'non_finite_estimate'
 
 
 class EstimatorError(ValueError):
@@ -28,6 +30,33 @@ class SampleRejected(ValueError):
     def __init__(self, cause: str, detail: str = ''):
         super().__init__(f'{cause}: {detail}' if detail else cause)
         self.cause = cause
+
+
+def input_causes(joints, current, pwm, columns, limits: SignalLimits | None, needs_actuators: bool) -> np.ndarray:
+    """Per sample of (..., n_fingers, 3): '' when the model may read it, else why it must be
+    dropped: NON_FINITE (a NaN or infinity among the values it reads) or OUT_OF_RANGE (a
+    value outside the gripper's physical limits, e.g. a corrupt 1e308 rad)."""
+    joints = np.asarray(joints, dtype=float)
+    finite = np.isfinite(joints[..., columns]).all(axis=(-2, -1))
+    within = limits.joints_within(joints, columns) if limits else np.ones_like(finite)
+    if needs_actuators:
+        current, pwm = np.asarray(current, dtype=float), np.asarray(pwm, dtype=float)
+        finite &= np.isfinite(current).all(axis=-1) & np.isfinite(pwm).all(axis=-1)
+        if limits:
+            within &= limits.actuators_within(current, pwm)
+    return np.where(~finite, NON_FINITE, np.where(within, '', OUT_OF_RANGE))
+
+
+def out_of_range_detail(joints, limits: SignalLimits, columns) -> str:
+    """Which joint of a sample lies outside its range, for the log and last_error."""
+    low, high = limits.joint_bounds()
+    for finger, row in enumerate(np.asarray(joints, dtype=float)):
+        for column in columns:
+            if not low[column] <= row[column] <= high[column]:
+                return (f'finger{finger + 1}_{JOINT_ROLES[column]}_joint = {row[column]:.4g} rad, outside '
+                        f'its physical range [{low[column]:g}, {high[column]:g}]')
+    return f'servo current or PWM outside [{limits.current[0]:g}, {limits.current[1]:g}] A / ' \
+           f'[{limits.pwm[0]:g}, {limits.pwm[1]:g}]'
 
 
 class WrenchStream(Protocol):
@@ -43,6 +72,7 @@ class WrenchModel(Protocol):
 
     needs_actuators: bool            # reads servo current and PWM
     joint_roles: tuple[str, ...]     # the joint columns it reads, of JOINT_ROLES
+    description: GripperDescription  # the gripper it was made for (its limits among others)
 
     def predict_batch(self, joints, current=None, pwm=None):
         """(n, 3) wrenches of a whole recording."""
@@ -58,6 +88,7 @@ class AnalyticalEstimate:
     joint_roles = JOINT_ROLES
 
     def __init__(self, description: GripperDescription):
+        self.description = description
         self.model = AnalyticalModel(description)
 
     def predict_batch(self, joints, current=None, pwm=None):
@@ -97,6 +128,9 @@ class WrenchEstimator:
         self.estimated = 0
         self._recent = deque(maxlen=max(1, int(tare_window)))
         self._columns = [JOINT_ROLES.index(role) for role in model.joint_roles]
+        self.limits = model.description.limits
+        low, high = self.limits.joint_bounds()
+        self._low, self._high = low[self._columns], high[self._columns]
 
     @property
     def needs_actuators(self) -> bool:
@@ -107,37 +141,59 @@ class WrenchEstimator:
         """The joints the model reads; the others may be absent (NaN)."""
         return self.model.joint_roles
 
-    def valid_rows(self, joints, current=None, pwm=None) -> np.ndarray:
-        """Rows of a batch whose inputs are all finite (the actuators only where needed)."""
-        valid = np.isfinite(joints[..., self._columns]).all(axis=(-2, -1))
-        if self.needs_actuators:
-            valid &= np.isfinite(current).all(axis=-1) & np.isfinite(pwm).all(axis=-1)
-        return valid
+    def _plausible(self, joints, current, pwm) -> bool:
+        """One sample's fast path: every value within its limits (a NaN is not)."""
+        values = joints[:, self._columns]
+        ok = bool((values >= self._low).all() and (values <= self._high).all())
+        if ok and self.needs_actuators:
+            limits = self.limits
+            ok = bool((current >= limits.current[0]).all() and (current <= limits.current[1]).all()
+                      and (pwm >= limits.pwm[0]).all() and (pwm <= limits.pwm[1]).all())
+        return ok
 
-    def estimate_batch(self, joints, current=None, pwm=None):
+    def row_causes(self, joints, current=None, pwm=None) -> np.ndarray:
+        """Per sample: '' if usable, else the cause it is dropped for (see `input_causes`)."""
+        return input_causes(joints, current, pwm, self._columns, self.limits, self.needs_actuators)
+
+    def valid_rows(self, joints, current=None, pwm=None) -> np.ndarray:
+        """Rows of a batch whose inputs are all finite and physically possible."""
+        return self.row_causes(joints, current, pwm) == ''
+
+    def estimate_batch(self, joints, current=None, pwm=None, counted=None):
         """(wrench (n, 3), valid (n,)) for a whole recording; invalid rows are NaN there.
 
         The invalid rows are left out of the model's input, as the node drops them, and
-        the caller counts them by cause: it knows which it could not map.
+        counted in `dropped` by cause, but for the `counted` rows (bool (n,)): the caller
+        dropped and counted those already (joints it could not map).
         """
         joints = np.asarray(joints, dtype=float)
-        valid = self.valid_rows(joints, current, pwm)
+        causes = self.row_causes(joints, current, pwm)
+        valid = causes == ''
         wrench = np.full((len(joints), 3), np.nan)
+
         def valid_rows_of(values):
             return None if values is None else np.asarray(values, float)[valid]
 
         wrench[valid] = (self.model.predict_batch(joints[valid], valid_rows_of(current), valid_rows_of(pwm))
                          - self.offset)
+        bad_output = valid & ~np.isfinite(wrench).all(axis=1)
+        causes[bad_output], wrench[bad_output] = NON_FINITE_ESTIMATE, np.nan
+        valid &= ~bad_output
+        uncounted = ~valid if counted is None else ~valid & ~np.asarray(counted, bool)
+        self.dropped.update(Counter(causes[uncounted].tolist()))
         self.estimated += int(valid.sum())
         return wrench, valid
 
     def estimate_one(self, joints, current=None, pwm=None) -> np.ndarray:
         """The wrench [Fx, Fz, Tz] of one (n_fingers, 3) sample; SampleRejected if invalid."""
-        if not np.isfinite(joints[:, self._columns]).all():
-            raise SampleRejected('non_finite', 'a joint value is NaN or infinite')
-        if self.needs_actuators and not (np.isfinite(current).all() and np.isfinite(pwm).all()):
-            raise SampleRejected('non_finite', 'a servo current or PWM value is NaN or infinite')
+        cause = '' if self._plausible(joints, current, pwm) else str(self.row_causes(joints, current, pwm))
+        if cause == NON_FINITE:
+            raise SampleRejected(NON_FINITE, 'a joint, servo current or PWM value is NaN or infinite')
+        if cause == OUT_OF_RANGE:
+            raise SampleRejected(OUT_OF_RANGE, out_of_range_detail(joints, self.limits, self._columns))
         raw = self.stream.step(joints, current, pwm)
+        if not np.isfinite(raw).all():
+            raise SampleRejected(NON_FINITE_ESTIMATE, 'the model gave a non-finite wrench')
         self._recent.append(raw)
         self.estimated += 1
         return raw - self.offset

@@ -19,9 +19,19 @@ import numpy as np
 
 from gripper_model.description import GripperDescription
 from msg_conventions.names import WRENCH_UNITS
+from msg_conventions.untrusted import excerpt
 
 from .analytical import AnalyticalModel
 from .features import FeatureSpec, FeatureStream, batch
+from .modelcheck import (
+    ModelCheckError,
+    check_forest,
+    check_header,
+    check_linear,
+    check_svr,
+    read_header,
+    read_model_arrays,
+)
 from .regressors import REGRESSORS, ForestArrays, LinearArrays, SVRArrays
 
 FORMAT = 'phri_gripper.model/1'
@@ -149,44 +159,40 @@ def save_model(path, model: LearnedModel, extra_header: dict | None = None):
 
 
 def load_model(path, description: GripperDescription) -> LearnedModel:
+    """A model file, checked whole before use (`modelcheck`): ModelFileError, one line, else."""
     path = Path(path)
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except FileNotFoundError as exc:
-        raise ModelFileError(f'{path}: no such model file') from exc
-    except (OSError, ValueError) as exc:
-        raise ModelFileError(f'{path}: not a phri_gripper model file ({exc})') from exc
-    try:
-        header = json.loads(str(arrays.pop('header')))
-    except (KeyError, json.JSONDecodeError) as exc:
-        raise ModelFileError(f'{path}: not a phri_gripper model file (no readable header)') from exc
-    if header.get('format') != FORMAT:
-        raise ModelFileError(f'{path}: format {header.get("format")!r}, this version reads {FORMAT!r}')
+        arrays = read_model_arrays(path)
+        header = read_header(arrays)
+        check_header(header, (FORMAT,), LEARNED_METHODS, REGRESSORS)
+    except ModelCheckError as exc:
+        raise ModelFileError(f'{path}: {exc}') from None
     if header['gripper'] != description.name:
-        raise ModelFileError(f'{path}: made for gripper {header["gripper"]!r}, not {description.name!r}')
+        raise ModelFileError(f'{path}: made for gripper {excerpt(header["gripper"])}, not {description.name!r}')
     if header['gripper_fingerprint'] != description_fingerprint(description):
         raise ModelFileError(f'{path}: made for a different {description.name!r} description '
                              '(its parameters changed since training); train again')
     spec = FeatureSpec.from_dict(header['feature_spec'])
     if header['features'] != spec.names() or spec.n_fingers != description.n_fingers:
         raise ModelFileError(f'{path}: its feature layout is not the one this version computes')
-    kind = header['regressor']
-    if kind not in REGRESSORS:
-        raise ModelFileError(f'{path}: unknown regressor {kind!r}')
+    kind, n_features = header['regressor'], len(header['features'])
+    linear_stage = header.get('linear_stage', False)
+    if kind == LinearArrays.KIND and not linear_stage:
+        raise ModelFileError(f'{path}: a {kind!r} model file without its linear stage')
     try:
         if kind == ForestArrays.KIND:
+            check_forest(arrays, 'forest_', n_features)
             regressors = ForestArrays.from_arrays(arrays, 'forest_')
         elif kind == LinearArrays.KIND:
             regressors = None
         else:
+            for axis in header['outputs']:
+                check_svr(arrays, f'svr_{axis}_', n_features)
             regressors = [SVRArrays.from_arrays(arrays, f'svr_{axis}_') for axis in header['outputs']]
-        linear = LinearArrays.from_arrays(arrays, 'linear_') if header.get('linear_stage') else None
-    except KeyError as exc:
-        raise ModelFileError(f'{path}: incomplete model file, {exc} missing') from exc
-    if regressors is None and linear is None:
-        raise ModelFileError(f'{path}: a {kind!r} model file without its linear stage')
-    if linear is not None and (linear.columns.max(initial=-1) >= len(header['features'])
-                               or linear.coef.shape != (3, len(linear.columns))):
-        raise ModelFileError(f'{path}: its linear stage does not fit its feature layout')
+        linear = None
+        if linear_stage:
+            check_linear(arrays, 'linear_', n_features)
+            linear = LinearArrays.from_arrays(arrays, 'linear_')
+    except ModelCheckError as exc:
+        raise ModelFileError(f'{path}: {exc}') from None
     return LearnedModel(header['method'], spec, regressors, description, header, linear)

@@ -16,13 +16,15 @@
 - `permutation_importance` is the increase of a held-out RMSE when one feature's column is
   shuffled (Table 2 of the 2020 paper).
 """
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 
-from gripper_model.description import GripperDescription
+from gripper_model.description import GripperDescription, SignalLimits
 
 from .analytical import AnalyticalModel
+from .estimator import input_causes
 from .features import FeatureSpec, batch
 from .learned import LearnedModel
 from .regressors import ForestArrays, LinearArrays, SVRArrays
@@ -34,6 +36,7 @@ HYBRID_FOREST = dict(n_estimators=40, min_samples_leaf=500, max_depth=6, max_fea
 SVR_GRID = {'C': [1.0, 10.0, 100.0], 'gamma': ['scale', 0.03, 0.3], 'epsilon': [0.1]}
 SVR_SAMPLES = 2000
 REGRESSOR_KINDS = ('linear', 'forest', 'svr')
+MIN_TRAINING_SAMPLES = 50
 DEFAULT_REGRESSOR = {'learned': 'forest', 'hybrid': 'linear'}
 # The lateral axes (force x, torque z) are both sums of the two finger pairs' lateral forces:
 # their correction reads those two channels and their history, not the grasp's squeeze (force
@@ -65,16 +68,56 @@ def feature_spec(recordings: list[Recording], description: GripperDescription, m
         analytical=(method == 'hybrid'), history=HYBRID_HISTORY if method == 'hybrid' else ())
 
 
-def design(recording: Recording, spec: FeatureSpec, analytical: AnalyticalModel | None):
-    """(features, analytical wrench or zeros, valid rows with finite truth) of one recording."""
+def usable_samples(recording: Recording, spec: FeatureSpec, limits: SignalLimits | None) -> np.ndarray:
+    """Per sample: '' if the estimator would read it, else why the node would drop it."""
+    return input_causes(recording.joints, recording.current, recording.pwm, spec.columns, limits,
+                        spec.actuators)
+
+
+def design(recording: Recording, spec: FeatureSpec, analytical: AnalyticalModel | None,
+           limits: SignalLimits | None = None):
+    """(features, analytical wrench or zeros, valid rows with finite truth) of one recording.
+
+    Samples the node would drop (non-finite, outside the gripper's limits) are left out of
+    the features' computation, as they never reach the node's feature stream: one NaN
+    sample must not break a grasp's history for its neighbours.
+    """
+    n = len(recording.joints)
+    keep = usable_samples(recording, spec, limits) == ''
+
+    def kept(values):
+        return None if values is None else np.asarray(values, float)[keep]
+
+    X, an, valid = np.full((n, len(spec.names())), np.nan), np.zeros((n, 3)), np.zeros(n, dtype=bool)
+    an_features = analytical.wrench_and_finger_forces(recording.joints[keep]) if analytical else None
+    X[keep], valid[keep] = batch(spec, recording.joints[keep], kept(recording.current), kept(recording.pwm),
+                                 an_features)
     if analytical:
-        an_features = analytical.wrench_and_finger_forces(recording.joints)
-        an = an_features[:, :3]
-    else:
-        an_features, an = None, np.zeros((len(recording.joints), 3))
-    X, valid = batch(spec, recording.joints, recording.current, recording.pwm, an_features)
+        an[keep] = an_features[:, :3]
     valid &= np.isfinite(recording.truth).all(axis=1)
     return X, an, valid
+
+
+def dropped_samples(recordings: list[Recording], spec: FeatureSpec, limits: SignalLimits | None) -> dict:
+    """Samples training could not use, by cause: the node's drop causes, then no ground truth."""
+    dropped = Counter()
+    for recording in recordings:
+        causes = usable_samples(recording, spec, limits)
+        dropped.update(causes[causes != ''].tolist())
+        dropped['no_ground_truth'] += int(((causes == '') & ~np.isfinite(recording.truth).all(axis=1)).sum())
+    return {cause: n for cause, n in sorted(dropped.items()) if n}
+
+
+def predict_recording(model: LearnedModel, recording: Recording) -> np.ndarray:
+    """(n, 3) estimate of a recording as the node makes it: NaN where it drops the sample."""
+    keep = usable_samples(recording, model.spec, model.description.limits) == ''
+    out = np.full((len(recording.joints), 3), np.nan)
+
+    def kept(values):
+        return None if values is None else np.asarray(values, float)[keep]
+
+    out[keep] = model.predict_batch(recording.joints[keep], kept(recording.current), kept(recording.pwm))
+    return out
 
 
 def hybrid_linear_inputs(spec: FeatureSpec) -> list[list[int]]:
@@ -96,10 +139,13 @@ def fit(recordings: list[Recording], description: GripperDescription, method: st
                             'an elastic link; train method learned')
     spec = spec or feature_spec(recordings, description, method)
     analytical = AnalyticalModel(description) if spec.analytical else None
-    rows = [design(r, spec, analytical) for r in recordings]
+    rows = [design(r, spec, analytical, description.limits) for r in recordings]
     X = np.vstack([x[v] for x, _, v in rows])
-    if len(X) < 50:
-        raise TrainingError(f'only {len(X)} grasp samples with ground truth: too few to train on')
+    dropped = dropped_samples(recordings, spec, description.limits)
+    if len(X) < MIN_TRAINING_SAMPLES:
+        drops = ', '.join(f'{n} {cause}' for cause, n in dropped.items()) or 'none'
+        raise TrainingError(f'only {len(X)} grasp samples with ground truth: too few to train on '
+                            f'(at least {MIN_TRAINING_SAMPLES}; dropped: {drops})')
     # The hybrid learns the analytical model's error; `learned` the wrench itself.
     Y = np.vstack([(r.truth - (an if spec.analytical else 0.0))[v] for r, (_, an, v) in zip(recordings, rows)])
     groups = np.concatenate([np.full(v.sum(), i) for i, (_, _, v) in enumerate(rows)])
@@ -117,7 +163,8 @@ def fit(recordings: list[Recording], description: GripperDescription, method: st
     elif regressor == 'svr':
         regressors, detail['svr'] = _fit_svrs(X, Y, groups, seed)
     model = LearnedModel(method, spec, regressors, description, linear=linear)
-    model.training = {'recordings': [r.name for r in recordings], 'samples': int(len(X)), **detail}
+    model.training = {'recordings': [r.name for r in recordings], 'samples': int(len(X)),
+                      'dropped': dropped, **detail}
     return model
 
 
@@ -175,7 +222,7 @@ def cross_validate(recordings: list[Recording], description: GripperDescription,
     for held_out in recordings:
         others = [r for r in recordings if r is not held_out]
         model = fit(others, description, method, regressor, seed)
-        predictions[held_out.name] = model.predict_batch(held_out.joints, held_out.current, held_out.pwm)
+        predictions[held_out.name] = predict_recording(model, held_out)
         models[held_out.name] = model
     return predictions, models
 
@@ -183,7 +230,7 @@ def cross_validate(recordings: list[Recording], description: GripperDescription,
 def permutation_importance(model: LearnedModel, recordings: list[Recording], seed: int = 0):
     """Feature name -> per-axis increase of RMSE [N, N, N·m] when that feature is shuffled."""
     analytical = model.analytical
-    rows = [design(r, model.spec, analytical) for r in recordings]
+    rows = [design(r, model.spec, analytical, model.description.limits) for r in recordings]
     X = np.vstack([x[v] for x, _, v in rows])
     truth = np.vstack([r.truth[v] for r, (_, _, v) in zip(recordings, rows)])
     base = np.vstack([an[v] for _, an, v in rows]) if analytical else 0.0

@@ -45,7 +45,7 @@ def read_bounded(path, max_bytes: int, what: str = 'file') -> bytes:
         with open(path, 'rb') as f:
             data = f.read(max_bytes + 1)
     except FileNotFoundError as exc:
-        raise UntrustedInputError(f'{path}: no such {what}') from exc
+        raise UntrustedInputError(f'{path}: cannot read: no such {what}') from exc
     except OSError as exc:
         raise UntrustedInputError(f'{path}: cannot read: {exc.strerror or exc}') from exc
     if len(data) > max_bytes:           # grew while we looked, or a device file
@@ -97,9 +97,9 @@ def load_yaml(path, max_bytes: int, what: str = 'YAML file', max_depth: int = MA
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         where = f'line {mark.line + 1}, column {mark.column + 1}: ' if mark else ''
-        raise UntrustedInputError(f'{path}: not a valid {what}: {where}{exc.problem}') from exc
+        raise UntrustedInputError(f'{path}: not valid YAML for a {what}: {where}{exc.problem}') from exc
     except yaml.YAMLError as exc:
-        raise UntrustedInputError(f'{path}: not a valid {what}: {clip(exc)}') from exc
+        raise UntrustedInputError(f'{path}: not valid YAML for a {what}: {clip(exc)}') from exc
     except (ValueError, RecursionError, OverflowError) as exc:    # e.g. an int of 10^5 digits
         raise UntrustedInputError(f'{path}: not a valid {what}: {clip(exc)}') from exc
     finally:

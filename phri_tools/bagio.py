@@ -20,7 +20,7 @@ from msg_conventions import names
 from msg_conventions.joints import JointError, JointLayout
 from msg_conventions.pairing import values_at
 from msg_conventions.stamps import split_ns, to_ns
-from msg_conventions.untrusted import UntrustedInputError, clip, load_yaml
+from msg_conventions.untrusted import UntrustedInputError, clip, excerpt, load_yaml
 
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
@@ -53,6 +53,7 @@ class GripperBag:
     wrenches: dict = field(default_factory=dict)   # topic -> (stamps_ns, (m, 3) array)
     rejected: dict = field(default_factory=dict)
     topics: tuple = ()
+    unmapped: np.ndarray | None = None   # (n,) bool: the samples counted in `rejected`
 
     def wrench_at_samples(self, topic: str) -> np.ndarray | None:
         """The wrench topic paired to joint_states by exact stamp: (n, 3), NaN where absent."""
@@ -142,7 +143,9 @@ def read_gripper_bag(path, n_fingers: int, gripper_name: str = '') -> GripperBag
     js = rows[js_topic]
     if not js:
         raise BagError(f'{path}: {js_topic} holds no messages')
+    _check_joint_names(path, js, layout, gripper_name)
     joints = np.full((len(js), n_fingers, 3), np.nan)
+    unmapped = np.zeros(len(js), dtype=bool)
     rejected: dict[str, int] = {}
     first_error = None
     for i, (_, msg) in enumerate(js):
@@ -150,6 +153,7 @@ def read_gripper_bag(path, n_fingers: int, gripper_name: str = '') -> GripperBag
             joints[i] = layout.positions(msg.name, msg.position)
         except JointError as exc:
             rejected['missing_joint'] = rejected.get('missing_joint', 0) + 1
+            unmapped[i] = True
             first_error = first_error or exc
     if rejected.get('missing_joint') == len(js):
         raise BagError(
@@ -181,8 +185,18 @@ def read_gripper_bag(path, n_fingers: int, gripper_name: str = '') -> GripperBag
         joints=joints,
         actuator_current=actuator(names.ACTUATOR_CURRENT),
         actuator_pwm=actuator(names.ACTUATOR_PWM),
-        wrenches=wrenches, rejected=rejected, topics=tuple(sorted(topics)),
+        wrenches=wrenches, rejected=rejected, topics=tuple(sorted(topics)), unmapped=unmapped,
     )
+
+
+def _check_joint_names(path, js, layout: JointLayout, gripper_name: str):
+    """A bag of another gripper (more fingers, other joints) is refused, not read in part."""
+    known = set(layout.names)
+    foreign = sorted({name for names_ in {tuple(m.name) for _, m in js} for name in names_} - known)
+    if foreign:
+        raise BagError(f'{path}: its joint_states carry joints the gripper '
+                       f'{gripper_name or f"of {layout.n_fingers} fingers"} does not have: '
+                       f'{excerpt(foreign)}; a bag of another gripper')
 
 
 def wrench_cdr(stamp_ns: int, frame_id: str, fx: float, fz: float, tz: float) -> bytes:

@@ -22,7 +22,7 @@ from msg_conventions import names
 from . import play, record, synth
 from .atomic import OutputError, atomic_output, check_output
 from .bagio import BagError
-from .metrics import INTENT_HEADING, format_table, intent_line, wrench_metrics
+from .metrics import INTENT_HEADING, MIN_PAIRED_SAMPLES, format_table, intent_line, paired_samples, wrench_metrics
 
 USER_ERRORS = (BagError, DescriptionError, EstimatorError, TrainingError, ModelFileError, OutputError)
 PLOT_FORMATS = ('png', 'pdf', 'svg')
@@ -50,9 +50,8 @@ def cmd_estimate(args) -> int:
     result = estimate_bag(args.in_bag, description, args.method, args.model)
     with atomic_output(args.out_bag, inputs, args.force, 'dir') as staging:
         written = write_estimate(result, args.in_bag, staging, args.frame_id)
-    dropped = ', '.join(f'{n} {cause}' for cause, n in sorted(result.dropped.items())) or 'none'
     print(f'{args.out_bag}: {written} wrenches for {len(result.valid)} joint_states samples '
-          f'(dropped: {dropped})')
+          f'(dropped: {_drops(result.dropped)})')
     return 0
 
 
@@ -89,12 +88,15 @@ def cmd_evaluate(args) -> int:
     for path in args.bags:
         if args.topic:
             bag, estimate = _recorded_estimate(path, args.topic, description)
-            label, counts = args.topic, f'{int(np.isfinite(estimate).all(axis=1).sum())} with an estimate'
+            label = args.topic
+            dropped = {f'no {args.topic}': int((~np.isfinite(estimate).all(axis=1)).sum())}
         else:
             result = estimate_bag(path, description, args.method, args.model)
             bag, estimate, label = result.bag, result.wrench, f'{args.method} (ours)'
-            counts = f'{int(result.valid.sum())} estimated'
+            dropped = dict(result.dropped)
+        counts = f'{int(np.isfinite(estimate).all(axis=1).sum())} estimated, dropped: {_drops(dropped)}'
         estimates, truth = evaluate_rows(bag, estimate, label)
+        _check_paired(path, estimate, truth, dropped)
         print(f'\n{path} ({len(bag.stamps_ns)} samples, {counts})')
         width = max(26, *(len(name) + 2 for name in estimates))
         print(format_table([(name, wrench_metrics(e, truth)) for name, e in estimates.items()], width))
@@ -109,6 +111,20 @@ def cmd_evaluate(args) -> int:
                               file_format=Path(args.plot).suffix[1:].lower())
             print(f'plot: {args.plot}')
     return 0
+
+
+def _drops(dropped: dict) -> str:
+    return ', '.join(f'{n} {cause}' for cause, n in sorted(dropped.items()) if n) or 'none'
+
+
+def _check_paired(path, estimate, truth, dropped: dict):
+    """Metrics over too few samples mislead: refuse them, saying what was dropped and why."""
+    paired = paired_samples(estimate, truth)
+    if paired < MIN_PAIRED_SAMPLES:
+        no_truth = int((np.isfinite(estimate).all(axis=1) & ~np.isfinite(truth).all(axis=1)).sum())
+        raise BagError(f'{path}: only {paired} of {len(truth)} samples have both a finite estimate and '
+                       f'ground truth, at least {MIN_PAIRED_SAMPLES} are needed for metrics (dropped: '
+                       f'{_drops(dropped)}; {no_truth} estimated without ground truth)')
 
 
 def _check_plot(args):
@@ -131,9 +147,10 @@ def cmd_train(args) -> int:
     model = fit(recordings, description, args.method, args.regressor, args.seed)
     with atomic_output(args.output, inputs, args.force) as staging:
         save_model(staging, model, {'training': model.training})
+    dropped = _drops(model.training['dropped'])
     print(f'{args.output}: {args.method} model ({model.training["regressor"]}) of {description.name}, '
-          f'{len(model.spec.names())} features, trained on {model.training["samples"]} samples '
-          f'of {len(recordings)} recordings')
+          f'{len(model.spec.names())} features, trained on {model.training["samples"]} grasp samples '
+          f'of {len(recordings)} recordings (dropped: {dropped})')
     return 0
 
 

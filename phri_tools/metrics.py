@@ -15,6 +15,14 @@ class AxisMetrics:
     samples: int
 
 
+MIN_PAIRED_SAMPLES = 100     # 1 s at 100 Hz: fewer, and one outlier moves RMSE and r at will
+
+
+def paired_samples(estimate: np.ndarray, truth: np.ndarray) -> int:
+    """Samples where every axis of both the estimate and the ground truth is finite."""
+    return int((np.isfinite(estimate).all(axis=1) & np.isfinite(truth).all(axis=1)).sum())
+
+
 def axis_metrics(estimate: np.ndarray, truth: np.ndarray) -> AxisMetrics:
     """RMSE, MAE and Pearson correlation over the samples where both are finite."""
     estimate, truth = np.asarray(estimate, float), np.asarray(truth, float)

@@ -26,12 +26,9 @@ def estimate_bag(path, description: GripperDescription, method: str = 'analytica
     if estimator.needs_actuators and (bag.actuator_current is None or bag.actuator_pwm is None):
         raise BagError(f'{path}: the model needs servo current and PWM, and the bag has no '
                        f'{names.bag_topic(names.ACTUATOR_CURRENT)} / {names.bag_topic(names.ACTUATOR_PWM)}')
-    wrench, valid = estimator.estimate_batch(bag.joints, bag.actuator_current, bag.actuator_pwm)
-    dropped = Counter(bag.rejected)
-    non_finite = int((~valid).sum()) - sum(bag.rejected.values())
-    if non_finite:
-        dropped['non_finite'] += non_finite
-    return BagEstimate(bag, wrench, valid, dropped)
+    wrench, valid = estimator.estimate_batch(bag.joints, bag.actuator_current, bag.actuator_pwm,
+                                             counted=bag.unmapped)
+    return BagEstimate(bag, wrench, valid, Counter(bag.rejected) + estimator.dropped)
 
 
 def write_estimate(result: BagEstimate, in_path, out_path, frame_id: str = names.DEFAULT_FRAME) -> int:

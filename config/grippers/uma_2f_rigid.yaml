@@ -23,3 +23,14 @@ layout:
   - {side: -1, y: 0.0}    # left finger
 actuator: XL430-W250
 measured_joints: [actuator, distal]   # theta1 follows from the five-bar kinematics
+# The physical range of every signal [low, high]: outside it a value is not a measurement
+# (a glitch, a corrupt line) and the driver and estimator drop it, counted as out_of_range.
+# Angles: the fingers' mechanical travel with margin (the real recordings span θa -0.87 to
+# 0.79, θ1 0 to 1.97, θ2 -0.02 to 1.40 rad); current: beyond the servo's stall current
+# (1.4 A at 12 V); PWM: the duty ratio's own range.
+limits:
+  actuator: [-1.6, 1.6]     # rad
+  proximal: [-0.5, 2.6]     # rad
+  distal: [-0.5, 2.0]       # rad
+  current: [-3.0, 3.0]      # A
+  pwm: [-1.0, 1.0]          # duty ratio

@@ -105,8 +105,9 @@ def test_a_model_for_another_gripper_or_layout_is_refused(hybrid_file, tmp_path)
     arrays['header'] = np.array(json.dumps({**header, 'features': header['features'][::-1]}))
     arrays['linear_columns'] = arrays['linear_columns'] + len(header['features'])
     np.savez(tampered, **arrays)
-    with pytest.raises(ModelFileError, match='linear stage does not fit'):
+    with pytest.raises(ModelFileError, match="array 'linear_columns': index .* outside"):
         load_model(tampered, FOUR)
+    arrays['linear_columns'] = arrays['linear_columns'] - len(header['features'])
     del arrays['linear_coef']
     np.savez(tampered, **arrays)
     with pytest.raises(ModelFileError, match="incomplete model file, 'linear_coef'"):

@@ -118,6 +118,7 @@ def bag_with_joint_value(source, target, value: float, every: int = 1, joint: in
     """Every `every`-th joint_states sample gets `value` in one joint (1e308, NaN, ...)."""
     def change(k, msg):
         if k % every == 0:
+            msg.position = np.array(msg.position)     # (deserialized arrays are read-only views)
             msg.position[joint] = value
     rewrite_bag(source, target, change)
     return Path(target)
@@ -178,7 +179,7 @@ def alias_bomb_description(target, levels: int = 9) -> Path:
     return Path(target)
 
 
-def deep_description(target, depth: int = 100_000) -> Path:
+def deep_description(target, depth: int = 20_000) -> Path:
     text = DESCRIPTION_4F.read_text().replace('  a: 0.040', '  a: ' + '[' * depth + ']' * depth)
     Path(target).write_text(text)
     return Path(target)
