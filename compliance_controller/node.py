@@ -15,7 +15,15 @@ from rclpy.node import Node
 from std_srvs.srv import SetBool
 
 from msg_conventions import names
-from msg_conventions.ros import Health, RateMeter, contract_qos, run_node, stamp_to_ns
+from msg_conventions.ros import (
+    Health,
+    RateMeter,
+    contract_qos,
+    declare_parameters,
+    declare_with_descriptor,
+    run_node,
+    stamp_to_ns,
+)
 
 from .law import AXES, AXIS_RANGES, RANGES, ComplianceLaw, ComplianceParams, ParameterError, axis_range
 from .safety import LATCHING, SAFETY_RANGES, STOP_REASONS, SafetyLimits, Supervisor
@@ -28,7 +36,7 @@ READ_ONLY = {
     'frame_id': (names.DEFAULT_FRAME, "frame_id of twist_cmd: the arm's command frame"),
     'command_frame_rpy': ([0.0, 0.0, 0.0], 'roll, pitch, yaw [rad] of the gripper frame in the '
                           'command frame (fixed rotation applied to the twist)'),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics reports'),
+    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
 }
 
 
@@ -74,11 +82,10 @@ class ComplianceControllerNode(Node):
 
     def __init__(self):
         super().__init__('compliance_controller')
-        for name, (default, doc) in READ_ONLY.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=doc, read_only=True))
+        declare_parameters(self, READ_ONLY)
         self.tunable = []
         for name, default, descriptor in tunable_parameters(ComplianceParams(), SafetyLimits()):
-            self.declare_parameter(name, default, descriptor)
+            declare_with_descriptor(self, name, default, descriptor)
             self.tunable.append(name)
         self.frame_id = self.get_parameter('frame_id').value
         params, limits = self._build(self._values())

@@ -4,7 +4,6 @@ import time
 from functools import partial
 
 from geometry_msgs.msg import WrenchStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -13,7 +12,7 @@ from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
 from msg_conventions.joints import JointError, JointLayout
 from msg_conventions.pairing import StampPairer
-from msg_conventions.ros import Health, RateMeter, contract_qos, run_node, stamp_to_ns, wrench_msg
+from msg_conventions.ros import Health, RateMeter, contract_qos, declare_parameters, run_node, stamp_to_ns, wrench_msg
 
 from .estimator import METHODS, EstimatorError, SampleRejected, WrenchEstimator, make_model
 
@@ -23,8 +22,8 @@ PARAMETERS = {
     'method': ('analytical', f'estimation method, one of {list(METHODS)}'),
     'model_path': ('', 'trained model file from `phri train` (learned and hybrid methods)'),
     'frame_id': (names.DEFAULT_FRAME, 'frame_id of the published wrench (the gripper frame)'),
-    'tare_window': (10, 'number of latest samples whose mean wrench ~/tare takes as the zero'),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics reports'),
+    'tare_window': (10, 'number of latest samples whose mean wrench ~/tare takes as the zero', (1, 100_000)),
+    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
 }
 
 
@@ -32,8 +31,7 @@ class ForceEstimatorNode(Node):
 
     def __init__(self):
         super().__init__('force_estimator')
-        for name, (default, doc) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=doc, read_only=True))
+        declare_parameters(self, PARAMETERS)
         param = lambda name: self.get_parameter(name).value  # noqa: E731
         self.description = load_description(param('gripper'))
         self.method = param('method')

@@ -4,7 +4,11 @@ The link owns the port and a protocol's parser. It hands each decoded sample to 
 callback with its stamp, writes commands, and sends the protocol's keepalive. A missing
 port is retried every `reconnect_period` with one log line; a read error (a pulled USB
 cable, a closed pseudo-terminal) closes the port and starts the retries again at once; a
-device that stays silent for `silence_timeout` is reported as such.
+device that stays silent for `silence_timeout` is reported as such. Corrupt input is dropped
+by the parser, counted by cause and logged once per cause. Any other error in the reader
+thread (a library's, a bug) never ends it silently: the link reports `reader_failed`
+(an ERROR in /diagnostics, one log line per distinct error) and starts over after
+`reconnect_period`.
 
 Stamps: the time the read returned, minus the wire time of the bytes that came after the
 sample and of the sample itself (10 bits per byte at the baud rate): an estimate of when
@@ -18,11 +22,13 @@ import time
 import serial
 
 from .backend import Sample
+from .protocols.drops import BENIGN
 
 # Link states, as diagnostics show them.
 WAITING = 'waiting_for_port'
 CONNECTED = 'connected'
 SILENT = 'silent'
+FAILED = 'reader_failed'       # an unexpected error in the reader: reported, then retried
 STOPPED = 'stopped'
 
 
@@ -50,6 +56,8 @@ class SerialLink:
         self.connects = 0
         self.losses = 0
         self.callback_errors = 0
+        self.reader_failures = 0
+        self.parser.drops.on_first = self._log_first_drop
         self._serial: serial.Serial | None = None
         self._write_lock = threading.Lock()
         self._stop = threading.Event()
@@ -97,34 +105,57 @@ class SerialLink:
     # -- reader thread ---------------------------------------------------------------------
 
     def _run(self):
+        failure_logged = ''
         while not self._stop.is_set():
-            port = self._open()
-            if port is None:
-                self._stop.wait(self.reconnect_period)
-                continue
             try:
-                self._serve(port)
-            except (serial.SerialException, OSError) as exc:
-                self.losses += 1
-                self._error(f'link lost on {self.port}: {exc}')
-                self.log.error(f'{self.last_error}; reopening every {self.reconnect_period:g} s')
-            finally:
-                if self._stop.is_set() and self._final is not None:
-                    self._final_sent = self.write(self._final)
-                with self._write_lock:
-                    self._serial = None
-                    try:
-                        port.close()
-                    except (serial.SerialException, OSError):
-                        pass
-            if not self._stop.is_set():
-                self.state = WAITING
+                self._connect_and_serve()
+            except Exception as exc:   # never end silently: report, wait, retry
+                self.reader_failures += 1
+                self.state = FAILED
+                self._error(f'serial reader failed: {type(exc).__name__}: {exc}')
+                if self.last_error != failure_logged:
+                    failure_logged = self.last_error
+                    self.log.error(f'{self.last_error}; retrying every {self.reconnect_period:g} s')
+                self._stop.wait(self.reconnect_period)
+
+    def _connect_and_serve(self):
+        port = self._open()
+        if port is None:
+            self._stop.wait(self.reconnect_period)
+            return
+        try:
+            self._serve(port)
+        except (serial.SerialException, OSError) as exc:
+            self.losses += 1
+            self._error(f'link lost on {self.port}: {exc}')
+            self.log.error(f'{self.last_error}; reopening every {self.reconnect_period:g} s')
+        finally:
+            if self._stop.is_set() and self._final is not None:
+                self._final_sent = self.write(self._final)
+            with self._write_lock:
+                self._serial = None
+                try:
+                    port.close()
+                except (serial.SerialException, OSError):
+                    pass
+        if not self._stop.is_set():
+            self.state = WAITING
+
+    def _log_first_drop(self, cause: str, detail: str):
+        """Corrupt input is logged once per cause, then only counted (in /diagnostics)."""
+        message = (f'{self.port}: dropping input ({cause}): {detail}; further ones of this kind '
+                   'are counted in /diagnostics, not logged')
+        # (two call sites: rclpy refuses one call site logging at two severities)
+        if cause in BENIGN:
+            self.log.info(message)
+        else:
+            self.log.warning(message)
 
     def _open(self) -> serial.Serial | None:
         try:
             port = serial.Serial(self.port, self.baud, timeout=self.read_timeout,
                                  write_timeout=0.2, exclusive=True)
-        except (serial.SerialException, OSError, ValueError) as exc:
+        except (serial.SerialException, OSError, ValueError, OverflowError) as exc:
             message = f'port {self.port} not available ({exc})'
             if message != self._open_error_logged:   # one line per distinct reason, not per retry
                 self._open_error_logged = message

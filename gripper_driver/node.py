@@ -44,7 +44,6 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
@@ -52,12 +51,13 @@ from std_srvs.srv import SetBool
 
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
-from msg_conventions.ros import Health, RateMeter, contract_qos, ns_to_stamp, run_node, wrench_msg
+from msg_conventions.ros import Health, RateMeter, contract_qos, declare_parameters, ns_to_stamp, run_node, wrench_msg
 
 from .backend import ERROR, WARN, BackendError, GraspCommand, Sample
 from .joints import JointCompleter
 from .protocols import PROTOCOLS
-from .serial_backend import serial_backend
+from .protocols.drops import implausible
+from .serial_backend import MAX_BAUD, serial_backend
 from .sim_backend import SIM_PARAMETERS, sim_backend
 from .velocity import VelocityFilter
 
@@ -66,7 +66,8 @@ PARAMETERS = {
                     'simulator); empty: serial when a port is given, else sim'),
     'protocol': ('taislab_v8', f'serial protocol, one of {list(PROTOCOLS)}'),
     'port': ('', 'serial port path, e.g. /dev/ttyACM0 (a missing port is retried until it appears)'),
-    'baud': (0, "baud rate; 0 = the protocol's (taislab_v8 500000, phri_frame_v1 1000000)"),
+    'baud': (0, "baud rate; 0 = the protocol's (taislab_v8 500000, phri_frame_v1 1000000); else at "
+                "least what the protocol's samples need and at most 12 Mbaud", (0, MAX_BAUD)),
     'gripper': (names.DEFAULT_GRIPPER,
                 'gripper description: a shipped name (taislab_4f_compliant, uma_2f_rigid) or a YAML path'),
     'frame_id': (names.DEFAULT_FRAME, 'frame_id of the published joint states'),
@@ -74,12 +75,15 @@ PARAMETERS = {
     'close_pwm': (0.28, 'closing goal PWM duty ratio in [0, 1] (0.28 = 250 of 885, the paper\'s grasp)'),
     'close_current': (0.5, 'closing current limit [A] (close_mode current; phri_frame_v1 only)'),
     'open_pwm': (0.15, 'opening PWM duty ratio in [0, 1]'),
-    'heartbeat_timeout': (0.5, 'phri_frame_v1: the device relaxes if the host is silent this long [s]'),
-    'reconnect_period': (0.5, 'seconds between attempts to (re)open a missing port'),
-    'silence_timeout': (1.0, 'seconds without bytes after which the link is reported silent'),
-    'velocity_window': (3, 'moving-average size of the joint-velocity filter (samples)'),
-    'velocity_max_gap': (0.1, 'a longer time step between samples restarts the velocity filter [s]'),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics reports'),
+    'heartbeat_timeout': (0.5, 'phri_frame_v1: the device relaxes if the host is silent this long [s]',
+                          (0.01, 60.0, 's')),
+    'reconnect_period': (0.5, 'seconds between attempts to (re)open a missing port', (0.01, 60.0, 's')),
+    'silence_timeout': (1.0, 'seconds without bytes after which the link is reported silent',
+                        (0.01, 60.0, 's')),
+    'velocity_window': (3, 'moving-average size of the joint-velocity filter (samples)', (1, 1000)),
+    'velocity_max_gap': (0.1, 'a longer time step between samples restarts the velocity filter [s]',
+                         (0.001, 10.0, 's')),
+    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
     'autostart': (True, 'configure and activate at start-up (false: wait for the lifecycle '
                         'services, e.g. ros2 lifecycle set)'),
     **SIM_PARAMETERS,
@@ -98,21 +102,20 @@ class GripperDriverNode(LifecycleNode):
         super().__init__('gripper_driver')
         self.backend = None
         self.state = 'unconfigured'
-        for name, (default, doc) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=doc, read_only=True))
+        self.publishers_ = []
+        # Held while a sample is published and while streaming starts or stops, so that
+        # nothing is published once deactivate has returned.
+        self._streaming_lock = threading.Lock()
+        self._streaming = False
+        declare_parameters(self, PARAMETERS)     # (a bad one raises: destroy_node must work by now)
         self.frame_id = self.param('frame_id')
         self.backend_name = self.param('backend') or ('serial' if self.param('port') else 'sim')
         self.description = None
-        self.publishers_ = []
         self.published = 0
         self.dropped: dict[str, int] = {}
         self.last_error = ''
         self._last_sample_time = None
         self._rate = RateMeter()
-        # Held while a sample is published and while streaming starts or stops, so that
-        # nothing is published once deactivate has returned.
-        self._streaming_lock = threading.Lock()
-        self._streaming = False
         self.create_service(SetBool, '~/grip', self.on_grip)
         self.health = Health(self, 'driver', self.param('diagnostics_period'), self.report)
         if self.param('autostart'):
@@ -237,6 +240,10 @@ class GripperDriverNode(LifecycleNode):
         joints = self.complete(sample.joints)
         if joints.shape != (self.n_fingers, 3) or not np.isfinite(joints).all():
             self.drop('non_finite_joint', f'sample without a finite angle for every joint: {joints.tolist()}')
+            return
+        why = implausible(self.description.limits, joints, sample.current, sample.pwm)
+        if why:
+            self.drop('out_of_range', why)
             return
         t = sample.device_time if sample.device_time is not None else sample.stamp_ns * 1e-9
         velocity = self.velocity.update(t, joints)

@@ -1,17 +1,33 @@
 """backend:=serial: a wire protocol over a SerialLink, behind the node's backend interface."""
+import math
+
 from .backend import ERROR, OK, WARN, BackendError, GraspCommand
 from .link import CONNECTED, SerialLink
 from .protocols import ProtocolError, make_protocol
+
+MAX_BAUD = 12_000_000      # the fastest USB-serial bridges (FTDI FT232H)
+
+
+def check_baud(protocol, baud: int) -> int:
+    """The baud rate to open the port at (0: the protocol's), or BackendError: too slow to
+    carry the protocol's samples (its stamps would lag by minutes) or beyond any port."""
+    baud = baud or protocol.default_baud
+    least = math.ceil(protocol.sample_bytes * 10 / protocol.nominal_period)   # 10 bits a byte
+    if not least <= baud <= MAX_BAUD:
+        raise BackendError(f'baud {baud}: {protocol.name} sends a sample of up to {protocol.sample_bytes} '
+                           f'bytes every {protocol.nominal_period * 1000:g} ms, which needs at least '
+                           f'{least} baud; a serial port takes at most {MAX_BAUD}')
+    return baud
 
 
 class SerialBackend:
 
     def __init__(self, protocol_name: str, n_fingers: int, port: str, baud: int,
                  grasp: GraspCommand, logger=None, now_ns=None, heartbeat_timeout: float = 0.5,
-                 **link_options):
+                 limits=None, **link_options):
         self.grasp = grasp
         try:
-            self.protocol = make_protocol(protocol_name, n_fingers, heartbeat_timeout)
+            self.protocol = make_protocol(protocol_name, n_fingers, heartbeat_timeout, limits)
             # encode both commands once now, so a bad configuration fails at start-up
             self._command(True)
             self._command(False)
@@ -19,7 +35,7 @@ class SerialBackend:
             raise BackendError(str(exc)) from exc
         self.logger = logger
         self.port = port
-        self.baud = baud or self.protocol.default_baud
+        self.baud = check_baud(self.protocol, baud)
         self._link_options = dict(link_options, **({'now_ns': now_ns} if now_ns else {}))
         self.link: SerialLink | None = None
         self._faults_reported = 0
@@ -85,5 +101,5 @@ def serial_backend(description, param: dict, grasp: GraspCommand, logger, now_ns
     """The serial backend from the node's parameter values."""
     return SerialBackend(
         param['protocol'], description.n_fingers, param['port'], param['baud'], grasp,
-        logger=logger, now_ns=now_ns, heartbeat_timeout=param['heartbeat_timeout'],
+        logger=logger, now_ns=now_ns, heartbeat_timeout=param['heartbeat_timeout'], limits=description.limits,
         reconnect_period=param['reconnect_period'], silence_timeout=param['silence_timeout'])

@@ -18,8 +18,8 @@ SIM_PARAMETERS = {
     'sim_seed': (0, 'seed of the simulated person, profile and sensor noise'),
     'sim_realism': ('full', "'full', 'ideal', or a comma list of servo_dynamics, friction, noise, "
                     'quantisation, person_variation'),
-    'sim_rate': (100.0, 'simulated sample rate [Hz]'),
-    'sim_profile_period': (20.0, 'the profile repeats every this many seconds'),
+    'sim_rate': (100.0, 'simulated sample rate [Hz]', (1.0, 1000.0, 'Hz')),
+    'sim_profile_period': (20.0, 'the profile repeats every this many seconds', (2.0, 3600.0, 's')),
 }
 
 

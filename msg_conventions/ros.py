@@ -1,10 +1,12 @@
 """The contract's ROS-side pieces: QoS profile, stamps, message construction, and what every
-node shares (`run_node`, `Health` for drops and /diagnostics, `RateMeter`)."""
+node shares (`run_node`, `declare_parameters`, `Health` for drops and /diagnostics, `RateMeter`)."""
+import math
 import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from . import names
@@ -64,6 +66,103 @@ class Health:
         self._publisher.publish(array)
 
 
+class ParameterError(ValueError):
+    """A parameter value a node cannot start with: one line naming it and what it must be."""
+
+
+_SCALARS = {bool: (ParameterType.PARAMETER_BOOL, 'a boolean (true or false)'),
+            int: (ParameterType.PARAMETER_INTEGER, 'an integer'),
+            float: (ParameterType.PARAMETER_DOUBLE, 'a number (a double; an integer is accepted)'),
+            str: (ParameterType.PARAMETER_STRING, 'a string')}
+_ARRAYS = {bool: (ParameterType.PARAMETER_BOOL_ARRAY, 'a list of booleans'),
+           int: (ParameterType.PARAMETER_INTEGER_ARRAY, 'a list of integers'),
+           float: (ParameterType.PARAMETER_DOUBLE_ARRAY, 'a list of numbers'),
+           str: (ParameterType.PARAMETER_STRING_ARRAY, 'a list of strings')}
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + '...'
+
+
+def _typed(name: str, value, element: type, is_list: bool, words: str):
+    """`value` as the declared type; an integer where a double is declared becomes one."""
+    if is_list != isinstance(value, (list, tuple)):
+        raise ParameterError(f"parameter '{name}': expected {words}, got {_short(value)}")
+    items = []
+    for item in (value if is_list else [value]):
+        if element is float and type(item) is int:
+            item = float(item)
+        if type(item) is not element:
+            raise ParameterError(f"parameter '{name}': expected {words}, got {type(item).__name__} "
+                                 f'{_short(value)}')
+        items.append(item)
+    return items if is_list else items[0]
+
+
+def check_range(name: str, value, low=None, high=None, unit: str = ''):
+    """ParameterError unless every number of `value` is finite and within [low, high]."""
+    for item in (value if isinstance(value, list) else [value]):
+        if isinstance(item, bool) or not isinstance(item, (int, float)):
+            continue
+        if not math.isfinite(item) or (low is not None and item < low) or (high is not None and item > high):
+            span = f'[{"-inf" if low is None else f"{low:g}"}, {"inf" if high is None else f"{high:g}"}]'
+            raise ParameterError(f"parameter '{name}': must be within {span}{f' {unit}' if unit else ''}, "
+                                 f'got {_short(item)}')
+
+
+def declare_parameter(node, name: str, default, description: str, low=None, high=None, *,
+                      unit: str = '', read_only: bool = True):
+    """Declare a typed, described, range-checked parameter; return its value.
+
+    The type is the default's (bool, int, float, str or a list of one of them); a value of
+    another type, or a number outside [low, high] (or not finite), is a ParameterError
+    naming the parameter and what it must be, where rclpy would raise a traceback. An
+    integer is accepted for a double (`force_limit:=50`). Run-time changes of a writable
+    number are held to [low, high] by rclpy, through the descriptor's range.
+    """
+    descriptor = ParameterDescriptor(name=name, description=description, read_only=read_only)
+    if low is not None and high is not None and type(default) is float:
+        descriptor.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high))]
+    elif low is not None and high is not None and type(default) is int:
+        descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+    return declare_with_descriptor(node, name, default, descriptor, low, high, unit)
+
+
+def declare_with_descriptor(node, name: str, default, descriptor: ParameterDescriptor, low=None, high=None,
+                            unit: str = ''):
+    """node.declare_parameter(name, default, descriptor), but a value of the wrong type, not
+    finite or outside [low, high] or the descriptor's range is a ParameterError (one line
+    naming the parameter and what it must be); an integer is accepted for a double."""
+    is_list = isinstance(default, (list, tuple))
+    element = type(default[0]) if is_list else type(default)
+    descriptor.type, words = (_ARRAYS if is_list else _SCALARS)[element]
+    value = _typed(name, _given(node, name, default), element, is_list, words)
+    check_range(name, value, low, high, unit)
+    for allowed in (*descriptor.floating_point_range, *descriptor.integer_range):
+        check_range(name, value, allowed.from_value, allowed.to_value, unit)
+    return node.declare_parameter(name, value, descriptor, ignore_override=True).value
+
+
+def _given(node, name: str, default):
+    """The value the user gave (command line, parameter file), else the default: read
+    through a declaration that accepts any type, then withdrawn."""
+    value = node.declare_parameter(name, default, ParameterDescriptor(name=name, dynamic_typing=True)).value
+    node.undeclare_parameter(name)
+    return value
+
+
+def declare_parameters(node, parameters: dict) -> dict:
+    """Declare a node's read-only parameters from {name: (default, description[, (low, high[,
+    unit])])}; return {name: value}. See `declare_parameter`."""
+    values = {}
+    for name, spec in parameters.items():
+        default, description, *bounds = spec
+        low, high, unit = (tuple(bounds[0]) + ('',))[:3] if bounds else (None, None, '')
+        values[name] = declare_parameter(node, name, default, description, low, high, unit=unit)
+    return values
+
+
 def stamp_to_ns(stamp) -> int:
     return to_ns(stamp.sec, stamp.nanosec)
 
@@ -89,7 +188,8 @@ def run_node(make_node, args=None, startup_errors=(), logger_name='phri_gripper'
     """The `main` of every node: init, build the node, spin until Ctrl-C, clean up.
 
     Returns 0 after Ctrl-C, SIGTERM or an external shutdown; 1 when `make_node` raises one
-    of `startup_errors` (a configuration the node cannot run with: one fatal log line).
+    of `startup_errors`, a ParameterError or one of rclpy's parameter exceptions (a
+    configuration the node cannot run with: one fatal log line, never a traceback).
 
     Ctrl-C and SIGTERM are Python's: they raise KeyboardInterrupt in the main thread, which
     spins in short slices so it notices within 0.1 s. rclpy's own C-level handler is not
@@ -99,6 +199,7 @@ def run_node(make_node, args=None, startup_errors=(), logger_name='phri_gripper'
     import signal
 
     import rclpy
+    from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
@@ -114,7 +215,7 @@ def run_node(make_node, args=None, startup_errors=(), logger_name='phri_gripper'
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-    except startup_errors as exc:
+    except (*tuple(startup_errors), ParameterError, ParameterException) as exc:
         rclpy.logging.get_logger(logger_name).fatal(f'cannot start: {exc}')
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):

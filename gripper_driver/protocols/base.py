@@ -52,6 +52,7 @@ class WireProtocol(Protocol):
     name: str
     default_baud: int
     nominal_period: float              # s between samples
+    sample_bytes: int                  # bytes of the longest sample on the wire (sets the least baud)
     keepalive_period: float | None     # s between keepalives; None if the device needs none
 
     def parser(self) -> Parser: ...

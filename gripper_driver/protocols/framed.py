@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .base import Decoded, ProtocolError
-from .drops import DropCounter
+from .drops import DropCounter, implausible
 
 SYNC = b'\xa5\x5a'
 CRC_BYTES = 4
@@ -95,8 +95,9 @@ def sample_values(fingers: np.ndarray):
 class FrameParser:
     """Bytes in, decoded SAMPLE frames out; never raises on any input."""
 
-    def __init__(self, n_fingers: int):
+    def __init__(self, n_fingers: int, limits=None):
         self.n_fingers = n_fingers
+        self.limits = limits            # the description's SignalLimits: fields beyond are dropped
         self.frame_len = sample_len(n_fingers)
         self.drops = DropCounter()
         self.last_status: int | None = None
@@ -185,6 +186,10 @@ class FrameParser:
             return None
         fingers = np.frombuffer(body, dtype=FINGER, count=n, offset=4 + SAMPLE_HEAD.size)
         joints, current, pwm = sample_values(fingers)
+        why = implausible(self.limits, joints, current, pwm)
+        if why:       # CRC-valid but impossible (INT32_MAX µrad, -32.8 A): a device or firmware fault
+            self.drops.drop('out_of_range', why)
+            return None
         return Decoded(joints, current, pwm, device_time, end_offset, len(body) + 2 + CRC_BYTES, status)
 
     def _sequence(self, seq: int) -> bool:
@@ -230,16 +235,18 @@ class PhriFrameV1:
     default_baud = 1000000
     nominal_period = 0.002
 
-    def __init__(self, n_fingers: int, heartbeat_timeout: float = 0.5):
+    def __init__(self, n_fingers: int, heartbeat_timeout: float = 0.5, limits=None):
         if not 1 <= n_fingers <= 12:
             raise ProtocolError(f'{self.name} carries 1 to 12 fingers per frame, not {n_fingers}')
         self.n_fingers = n_fingers
         self.heartbeat_timeout = heartbeat_timeout
         self.keepalive_period = heartbeat_timeout / 4
+        self.limits = limits
+        self.sample_bytes = sample_len(n_fingers) + OVERHEAD
         self._seq = itertools.count()
 
     def parser(self) -> FrameParser:
-        return FrameParser(self.n_fingers)
+        return FrameParser(self.n_fingers, self.limits)
 
     def _command(self, frame_type: int, payload: bytes = b'') -> bytes:
         return encode_frame(frame_type, next(self._seq), payload)

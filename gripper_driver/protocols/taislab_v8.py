@@ -20,7 +20,7 @@ import re
 import numpy as np
 
 from .base import Decoded, ProtocolError
-from .drops import DropCounter
+from .drops import DropCounter, implausible
 
 N_FINGERS = 4
 N_FIELDS = 12
@@ -36,8 +36,9 @@ _NON_FINITE = {b'nan', b'inf', b'-inf', b'ovf', b'-nan'}   # what Arduino's prin
 class V8Parser:
     """Bytes in, decoded samples out; never raises on any input."""
 
-    def __init__(self, nominal_period: float):
+    def __init__(self, nominal_period: float, limits=None):
         self.period = nominal_period
+        self.limits = limits            # the description's SignalLimits: angles beyond are dropped
         self.drops = DropCounter()
         self.reset()
 
@@ -99,6 +100,10 @@ class V8Parser:
         joints[:, 0] = values[8:12]        # θa
         joints[:, 1] = values[1:8:2]       # θ1
         joints[:, 2] = values[0:8:2]       # θ2
+        why = implausible(self.limits, joints)
+        if why:
+            self.drops.drop('out_of_range', f'{why} in {line[:80]!r}')
+            return None
         return Decoded(joints, None, None, self._ticks * self.period, end_offset, len(line) + 1)
 
     def _classify(self, line: bytes):
@@ -122,14 +127,16 @@ class TaislabV8:
     default_baud = 500000
     nominal_period = 0.010
     keepalive_period = None
+    sample_bytes = N_FIELDS * len(b'-359.99\t') + 2     # the firmware's longest line, with CR LF
 
-    def __init__(self, n_fingers: int = N_FINGERS, heartbeat_timeout: float | None = None):
+    def __init__(self, n_fingers: int = N_FINGERS, heartbeat_timeout: float | None = None, limits=None):
         # (heartbeat_timeout: the V8 firmware has no heartbeat; accepted as every protocol's is)
         if n_fingers != N_FINGERS:
             raise ProtocolError(f'{self.name} speaks for {N_FINGERS} fingers; the gripper has {n_fingers}')
+        self.limits = limits
 
     def parser(self) -> V8Parser:
-        return V8Parser(self.nominal_period)
+        return V8Parser(self.nominal_period, self.limits)
 
     @staticmethod
     def _pwm_line(values) -> bytes:

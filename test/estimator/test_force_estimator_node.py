@@ -60,18 +60,21 @@ def test_bad_samples_are_dropped_counted_and_logged_once(estimator):
         nan[4] = math.nan
         inf = list(GRASP)
         inf[0] = math.inf
+        huge, wrapped = list(GRASP), list(GRASP)
+        huge[7], wrapped[2] = 1e308, -2147.48      # a corrupt value, an INT32 of µrad: finite, impossible
         stream = [_sample(1, GRASP), _sample(2, nan), _sample(3, inf),
-                  _sample(4, GRASP[:-1], names.joint_names(4)[:-1]), _sample(5, GRASP)]
-        good = {0, 4}
+                  _sample(4, GRASP[:-1], names.joint_names(4)[:-1]), _sample(5, GRASP),
+                  _sample(6, huge), _sample(7, wrapped), _sample(8, GRASP)]
+        good = {0, 4, 7}
         result = replayer.replay([(i, m) for i, m in enumerate(stream)], speed=0.0,
                                  expected=lambda i: i in good)
-        assert sorted(result.wrenches) == [1, 5]
+        assert sorted(result.wrenches) == [1, 5, 8]
 
         def counts():
             for array in diagnostics:
                 for status in array.status:
                     values = {kv.key: kv.value for kv in status.values}
-                    if values.get('samples_received') == '5':
+                    if values.get('samples_received') == '8':
                         return values
             return None
         deadline_values = None
@@ -80,12 +83,14 @@ def test_bad_samples_are_dropped_counted_and_logged_once(estimator):
             deadline_values = counts()
             if deadline_values:
                 break
-    assert deadline_values is not None, 'no diagnostics with the five samples'
+    assert deadline_values is not None, 'no diagnostics with the eight samples'
     assert deadline_values['dropped_non_finite'] == '2'
     assert deadline_values['dropped_missing_joint'] == '1'
-    assert deadline_values['wrenches_published'] == '2'
+    assert deadline_values['dropped_out_of_range'] == '2'
+    assert deadline_values['wrenches_published'] == '3'
     assert estimator.text().count('dropping samples (non_finite)') == 1
     assert estimator.text().count('dropping samples (missing_joint)') == 1
+    assert estimator.text().count('dropping samples (out_of_range)') == 1
 
 
 def test_tare_takes_the_present_grasp_as_zero(estimator):
