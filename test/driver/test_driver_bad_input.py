@@ -5,16 +5,15 @@ reader that fails is reported and restarted, never silently dead."""
 import logging
 import time
 
-import numpy as np
 import pytest
 
 from gripper_driver.backend import BackendError, GraspCommand
 from gripper_driver.link import CONNECTED, FAILED, SerialLink
 from gripper_driver.protocols import make_protocol
-from gripper_driver.protocols.framed import FINGER, RawSample, encode_sample
 from gripper_driver.serial_backend import SerialBackend
 from gripper_model.description import load_description
 from phri_tools.emulators import PtyPort, V8Emulator, v8_degrees_from_bag, v8_line
+from test.support import hostile
 from test.support.paths import REAL_BAGS
 from test.support.rosutil import NodeProcess
 
@@ -22,13 +21,7 @@ FOUR = load_description('taislab_4f_compliant')
 INT32_MAX, INT16_MIN = 2 ** 31 - 1, -2 ** 15
 
 
-def frame(seq: int, **field) -> bytes:
-    """A valid SAMPLE of four fingers at rest, with one field set on finger 1."""
-    fingers = np.zeros(4, dtype=FINGER)
-    fingers['servo_position'], fingers['proximal'], fingers['distal'] = 600_000, 1_100_000, 1_300_000
-    for key, value in field.items():
-        fingers[key][0] = value
-    return encode_sample(RawSample(seq=seq, status=1, ack_seq=0, time_us=seq * 2000, fingers=fingers))
+frame = hostile.framed_sample
 
 
 @pytest.mark.parametrize('field, value', [('servo_position', INT32_MAX), ('distal', -INT32_MAX),

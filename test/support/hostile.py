@@ -51,11 +51,12 @@ def _limit_file_size(max_bytes):
 
 
 def run(args, timeout: float = 120.0, max_file_bytes: int | None = None, interrupt_when=None,
-        env=None, until_output: str | None = None) -> Run:
+        env=None, until_output: str | None = None, while_running=None) -> Run:
     """Run a command to its end; its wall time and peak resident memory (its own, by wait4).
 
     interrupt_when: a predicate polled every 10 ms; when true the process gets SIGINT
-    (Ctrl-C). until_output: SIGINT once this text appears in its output (a node that started).
+    (Ctrl-C). until_output: SIGINT once this text appears in its output (a node that
+    started), after while_running() returned, if given (what to do with the running node).
     max_file_bytes: RLIMIT_FSIZE, a disk that fills up after that many bytes per file.
     """
     start = time.monotonic()
@@ -74,6 +75,8 @@ def run(args, timeout: float = 120.0, max_file_bytes: int | None = None, interru
         while proc.returncode is None and time.monotonic() < deadline:
             if not signalled and ((interrupt_when and interrupt_when()) or (
                     until_output and until_output in ''.join(chunks['out'] + chunks['err']))):
+                if while_running is not None and not interrupt_when:
+                    while_running()
                 proc.send_signal(signal.SIGINT)
                 signalled = True
             time.sleep(0.01)
@@ -156,6 +159,18 @@ def corrupt_middle(source, target, n_bytes: int = 4096) -> Path:
     data[middle:middle + n_bytes] = os.urandom(min(n_bytes, len(data) - middle))
     mcap.write_bytes(bytes(data))
     return Path(target)
+
+
+# -- serial input ----------------------------------------------------------------------------
+def framed_sample(seq: int, **field) -> bytes:
+    """A CRC-valid phri_frame_v1 SAMPLE of four fingers at rest, one field set on finger 1
+    (e.g. servo_position=2**31 - 1: an INT32_MAX angle, current=-2**15: -32.8 A)."""
+    from gripper_driver.protocols.framed import FINGER, RawSample, encode_sample
+    fingers = np.zeros(4, dtype=FINGER)
+    fingers['servo_position'], fingers['proximal'], fingers['distal'] = 600_000, 1_100_000, 1_300_000
+    for key, value in field.items():
+        fingers[key][0] = value
+    return encode_sample(RawSample(seq=seq, status=1, ack_seq=0, time_us=seq * 2000, fingers=fingers))
 
 
 # -- descriptions ----------------------------------------------------------------------------
