@@ -112,6 +112,16 @@ class Friction:
 
 
 @dataclass(frozen=True)
+class SkinFriction:
+    """Each pad's friction on the skin: |f_t| <= mu f_n, stiffness before sliding [N/m].
+
+    mu = 0 is a frictionless pad."""
+
+    mu: float = 0.0
+    stiffness: float = 600.0
+
+
+@dataclass(frozen=True)
 class Servo:
     """Eq. 6 position control with torque limit, eq. 5 dynamics (J_m, B_m)."""
 
@@ -139,6 +149,7 @@ class PhysicsConfig:
     hold_stiffness: tuple = (5.0, 5.0, 0.05)  # N/m, N/m, N·m/rad: the person's arm
     passive_friction: Friction = Friction()   # θ1, θ2 (and hysteresis)
     servo_friction: Friction = Friction()     # gearbox Coulomb friction at θa
+    skin: SkinFriction = SkinFriction()       # the pads' friction cone on the forearm
 
 
 @dataclass
@@ -153,6 +164,7 @@ class StepInputs:
     theta_a_prev2: np.ndarray
     anchors: np.ndarray           # (F, 3) friction anchors for θa, θ1, θ2
     dynamics: bool = False
+    pad_anchors: np.ndarray | None = None   # (F, 2, 2) where each pad's skin sticks; None: no skin friction
 
 
 @dataclass
@@ -164,6 +176,8 @@ class Evaluation:
     limb_residual: np.ndarray     # (..., 3) net wrench on the limb [N, N, N·m]
     pad_depth: np.ndarray         # (..., F, 2) δ of proximal / distal pad [m]
     pad_force: np.ndarray         # (..., F, 2) f_n [N]
+    pad_tangential: np.ndarray    # (..., F, 2) f_t on the limb along the phalanx [N]
+    pad_slide: np.ndarray         # (..., F, 2) s: the skin's stretch along each pad [m] (0: no friction)
     servo_torque: np.ndarray      # (..., F) τm commanded by eq. 6 [N·m]
     friction: np.ndarray          # (..., F, 3) friction torques [N·m]
     palm_force: np.ndarray        # (...,) [N]
@@ -247,6 +261,36 @@ class GraspPhysics:
         depth = np.where(disc > 0, np.maximum(-t_near, 0.0), 0.0)
         return depth, (px, pz, nx, nz)
 
+    def pad_slide(self, q, pose, px, pz, d1, d2, anchors):
+        """(s, tx, tz): each pad's skin stretch along its tangent (the phalanx direction,
+        gripper frame) [m], and that tangent. `anchors` (..., F, 2, 2): where the skin stuck
+        to each pad, as an offset [x, z] from the limb section's centre; s is how far that
+        skin point now lies along the tangent from the pad. A pad that turns or rolls on
+        the skin stretches nothing; only the limb moving past the pad does."""
+        t = np.stack([d1, d2], -1)
+        tx, tz = self._side_column * t.real, t.imag
+        x, z, phi = pose[..., 0], pose[..., 1], pose[..., 2]
+        cx = x[..., None, None] - (self.y * np.tan(phi)[..., None])[..., None]
+        cz = z[..., None, None]
+        return (cx + anchors[..., 0] - px) * tx + (cz + anchors[..., 1] - pz) * tz, tx, tz
+
+    def stick_slip(self, state, anchors=None):
+        """The skin anchors (F, 2, 2) after a sample at `state`: a pad whose skin stretch
+        exceeds what its friction cone holds (mu f_n) slid, and its anchor follows it; none
+        given: the skin sticks to each pad where it touches now."""
+        q, pose = split_state(state, self.n)
+        d1 = np.exp(1j * q[..., 1])
+        d2 = d1 * np.exp(1j * q[..., 2])
+        depth, (px, pz, _, _) = self.pad_depth(q, pose, d1, d2)
+        x, z, phi = pose
+        offset = np.stack([px - (x - self.y * math.tan(phi))[:, None], pz - z], -1)
+        if anchors is None:
+            return offset
+        stretch, tx, tz = self.pad_slide(q, pose, px, pz, d1, d2, anchors)
+        reach = self.config.skin.mu * self.contact_force(depth) / self.config.skin.stiffness
+        held = _clip(stretch, -reach, reach)
+        return offset + held[..., None] * np.stack([tx, tz], -1)
+
     def contact_force(self, depth):
         lim = self.config.limb
         extra = np.maximum(depth - lim.tissue_depth, 0.0)
@@ -285,6 +329,17 @@ class GraspPhysics:
         f1, f2 = f[..., 0], f[..., 1]
         q1 = q1 - geo.c1 * f1 - (geo.a * np.cos(t2) + geo.c2) * f2
         q2 = q2 - geo.c2 * f2
+        ft = np.zeros_like(f)
+        slide = tx = tz = 0.0
+        if inputs.pad_anchors is not None and cfg.skin.mu > 0:
+            slide, tx, tz = self.pad_slide(q, pose, px, pz, d1, d2, inputs.pad_anchors)
+            # Coulomb with pre-sliding stiffness: the skin sticks at its anchor until the
+            # tangential force reaches mu f_n, then slides (the anchor follows: `stick_slip`).
+            bound = cfg.skin.mu * f
+            ft = -_clip(cfg.skin.stiffness * slide, -bound, bound)
+            half_w = 0.5 * geo.w
+            q1 = q1 + ft[..., 0] * half_w + ft[..., 1] * (half_w - geo.a * np.sin(t2))
+            q2 = q2 + ft[..., 1] * half_w
 
         servo_torque = _clip(cfg.servo.kp * (inputs.servo_target - ta),
                              -inputs.torque_limit, inputs.torque_limit)
@@ -300,8 +355,8 @@ class GraspPhysics:
         finger_residual = generalised + limit + friction
 
         # The pads' push on the limb: f n in gripper frame, moment about Z = −y Fx.
-        fx = (f * nx).sum(-1)
-        fz = (f * nz).sum(-1)
+        fx = (f * nx + ft * tx).sum(-1)
+        fz = (f * nz + ft * tz).sum(-1)
         limb_terms = np.stack([fx, fz, -self.y * fx], -1)
         z = pose[..., 1]
         palm = np.zeros_like(z)
@@ -309,7 +364,7 @@ class GraspPhysics:
             palm = cfg.palm_stiffness * np.maximum(cfg.palm_z - (z - cfg.limb.semi_z), 0.0)
         limb_residual = limb_terms.sum(-2) + inputs.wrench - self._hold * pose
         limb_residual[..., 1] += palm
-        return Evaluation(finger_residual, limb_terms, limb_residual, depth, f,
+        return Evaluation(finger_residual, limb_terms, limb_residual, depth, f, ft, slide,
                           servo_torque, friction, palm)
 
     # ------------------------------------------------------------------- solver

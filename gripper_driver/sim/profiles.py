@@ -11,7 +11,7 @@ limb. Pushing the arm into the palm is −Z; pulling it out of the grasp is +Z.
 | `push_z` | pushes along Z, out of and into the grasp, up to ~6 N | 2022 paper, interZ |
 | `cross` | 3 pushes right, 3 left, 2 up, 2 down | 2020 paper, Fig. 6 |
 | `circle` | the force vector turning in the X-Z plane | 2020 paper, circular motion |
-| `pull_free` | a growing pull out of the grasp (+Z) with a sideways wrench | attempt to pull free |
+| `pull_free` | a growing pull out of the grasp (+Z), 15-25 N, with a sideways wrench | attempt to pull free |
 
 Every profile is a sum of smooth raised-cosine pulses (or a smooth circle) whose timings
 and amplitudes are drawn from a numpy Generator seeded by the caller: the same seed
@@ -90,8 +90,10 @@ class Profile:
         self.circle = (start, rng.uniform(3.0, 6.0), rng.uniform(0.25, 0.5), rng.uniform(0, 2 * np.pi))
 
     def _build_pull_free(self, rng, start, active):
-        peak = rng.uniform(5.0, 8.0)
-        self.pulses.append(Pulse(start, active, np.array([rng.uniform(-2, 2), peak, 0.0])))
+        # 15-25 N: beyond what the simulated 4-finger grasp holds by friction at its fixed
+        # grip (its pads start to slide from about 13 N), so the fixed grasp slips.
+        peak = rng.uniform(15.0, 25.0)
+        self.pulses.append(Pulse(start, active, np.array([rng.uniform(-5, 5), peak, 0.0])))
 
     def sample(self, t) -> np.ndarray:
         """The wrench at times t: shape t.shape + (3,)."""

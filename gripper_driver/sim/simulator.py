@@ -23,6 +23,7 @@ from .physics import (
     PhysicsConfig,
     Servo,
     SimulationError,
+    SkinFriction,
     StepInputs,
     limb_from_perimeter,
     split_state,
@@ -44,10 +45,11 @@ class Realism:
     noise: bool = True             # sensor noise
     quantisation: bool = True      # encoder / ADC / current / PWM resolution
     person_variation: bool = True  # forearm perimeter, shape, stiffness drawn per seed
+    skin_friction: bool = True     # each pad's friction cone on the skin (the forearm can slide)
 
     @classmethod
     def ideal(cls):
-        return cls(False, False, False, False, False)
+        return cls(False, False, False, False, False, False)
 
     @classmethod
     def full(cls):
@@ -82,7 +84,8 @@ class SimSample:
     limb_displacement: np.ndarray  # (3,) [x, z, φ] from the rest grasp [m, m, rad]
     true_joints: np.ndarray       # (F, 3) the joints' true angles
     closed: bool                  # the grasp command
-    slipping: bool = False        # the person pushed harder than the grasp holds
+    slipping: bool = False        # the forearm slides: a pad at its friction cone, or beyond any hold
+    pads_sliding: np.ndarray | None = None   # (F, 2) which pads slide on the skin
 
 
 # Per-gripper simulator constants (the descriptions hold what the papers publish; these are
@@ -103,6 +106,7 @@ SAMPLE_ITERATIONS = 12          # Newton iterations before a sample's step is sp
 SERVO_INERTIA = 2.5e-3            # kg·m², J_m at the output (rotor ~1e-7 kg·m² × ratio²), assumed
 PASSIVE_FRICTION = Friction(torque=0.004, stiffness=2.0)   # N·m, N·m/rad (assumed)
 GEARBOX_FRICTION = Friction(torque=0.03, stiffness=20.0)
+SKIN_FRICTION = SkinFriction(mu=0.6, stiffness=600.0)
 
 
 class GraspSimulator:
@@ -137,7 +141,8 @@ class GraspSimulator:
             palm_z=setup['palm_z'] + (self.limb.semi_z - 0.0245),
             hold_stiffness=tuple(hold_stiffness),
             passive_friction=PASSIVE_FRICTION if realism.friction else Friction(),
-            servo_friction=GEARBOX_FRICTION if realism.friction else Friction())
+            servo_friction=GEARBOX_FRICTION if realism.friction else Friction(),
+            skin=SKIN_FRICTION if realism.skin_friction else SkinFriction())
         self.physics = GraspPhysics(description, self.config)
         # Fingers all at one y (the 2-finger gripper) have no lever arm about Z: a twist
         # would turn the limb freely, so the person's Tz is not applied there.
@@ -153,6 +158,8 @@ class GraspSimulator:
         self.theta_a_prev = q0[:, 0].copy()
         self.theta_a_prev2 = q0[:, 0].copy()
         self.closed = closed
+        self.torque_limit = np.full(description.n_fingers, self.config.servo.torque_limit)
+        self.pad_anchors = None          # skin friction starts once the grasp has settled
         self.slipping = False
         self._previous_wrench = np.zeros(3)
         self._state_before = None
@@ -164,6 +171,7 @@ class GraspSimulator:
         # The grasp settles with no human force before the first sample.
         self.state, self.last_evaluation, _ = self.physics.settle(self.state, self._inputs(np.zeros(3), 0.01, False))
         self._update_memory(self.state, 0.01, first=True)
+        self._anchor_skin()
         self.rest_pose = self.state[3 * n:].copy()
 
     # ---------------------------------------------------------------- set-up
@@ -188,15 +196,24 @@ class GraspSimulator:
         self.closed = bool(closed)
         self._state_before = None
         self._reconfiguring = True
+        self.pad_anchors = None          # the pads leave or find the skin: no friction meanwhile
+
+    def set_grip_torque(self, torque_limit):
+        """The servos' torque limit τmax [N·m], one for all or one per finger, from the next
+        step on: how hard the grasp squeezes (eq. 6 saturates there while it is closed)."""
+        limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (self.n,)).copy()
+        if not (np.isfinite(limit).all() and (limit >= 0).all()):
+            raise ValueError(f'torque limit must be finite and >= 0 N·m, got {torque_limit!r}')
+        self.torque_limit = limit
 
     def _inputs(self, wrench, dt, dynamics):
         servo = self.config.servo
         return StepInputs(
             wrench=np.asarray(wrench, dtype=float),
             servo_target=servo.closed_target if self.closed else servo.open_target,
-            torque_limit=servo.torque_limit, dt=dt,
+            torque_limit=self.torque_limit, dt=dt,
             theta_a_prev=self.theta_a_prev, theta_a_prev2=self.theta_a_prev2,
-            anchors=self.anchors, dynamics=dynamics)
+            anchors=self.anchors, dynamics=dynamics, pad_anchors=self.pad_anchors)
 
     # ---------------------------------------------------------------- stepping
     def step(self, t: float, human_wrench=None, gripper_pose_offset=None) -> SimSample:
@@ -226,11 +243,14 @@ class GraspSimulator:
         if not self.twist_held:
             wrench = wrench * (1.0, 1.0, 0.0)
         theta_a_start = self.theta_a_prev.copy()
+        reconfiguring = self._reconfiguring
         state, ev = self._solve(wrench, dt)
         self._state_before = None if self.slipping else self.state
         self.state, self.last_evaluation, self.last_t = state, ev, t
         self.theta_a_prev = theta_a_start      # substeps may have moved it: a sample ago is here
         speed = self._update_memory(state, dt)
+        if reconfiguring:
+            self._anchor_skin()
         return self._sample(t, state, ev, speed)
 
     def _solve(self, wrench, dt):
@@ -289,7 +309,8 @@ class GraspSimulator:
 
     def _attempt(self, previous, wrench, bias, dt, dynamics, pieces=(1, 2, 4, 8)):
         """(state, evaluation) for `wrench`, reached from `previous` in so many substeps; None."""
-        saved = (self.anchors.copy(), self.theta_a_prev.copy(), self.theta_a_prev2.copy())
+        saved = (self.anchors.copy(), self.theta_a_prev.copy(), self.theta_a_prev2.copy(),
+                 None if self.pad_anchors is None else self.pad_anchors.copy())
         if self._state_before is not None:
             # Predictor: the smooth motion of the last two samples, extrapolated.
             try:
@@ -312,7 +333,8 @@ class GraspSimulator:
                         self._update_memory(state, dt / count)
                 return state, ev
             except SimulationError:
-                self.anchors, self.theta_a_prev, self.theta_a_prev2 = (a.copy() for a in saved)
+                self.anchors, self.theta_a_prev, self.theta_a_prev2, self.pad_anchors = (
+                    None if a is None else a.copy() for a in saved)
         return None
 
     def _hold_bias(self, reference):
@@ -328,7 +350,14 @@ class GraspSimulator:
         k_f = np.array([cfg.servo_friction.stiffness, cfg.passive_friction.stiffness, cfg.passive_friction.stiffness])
         slip = np.array([cfg.servo_friction.torque, cfg.passive_friction.torque, cfg.passive_friction.torque]) / k_f
         self.anchors = q - np.clip(q - self.anchors, -slip, slip)
+        if self.pad_anchors is not None:
+            self.pad_anchors = self.physics.stick_slip(state, self.pad_anchors)
         return 0.0 if first else speed
+
+    def _anchor_skin(self):
+        """The skin sticks to the pads where they rest now (after the grasp settles)."""
+        if self.config.skin.mu > 0:
+            self.pad_anchors = self.physics.stick_slip(self.state)
 
     # ---------------------------------------------------------------- read-out
     def true_wrench(self, ev=None) -> np.ndarray:
@@ -351,9 +380,12 @@ class GraspSimulator:
         else:  # θ1 is not measured: the driver computes it from the five-bar loop
             measured[:, 1] = five_bar_theta1(self.description.geometry, measured[:, 0], measured[:, 2])
         motor_torque = ev.servo_torque
+        sliding = (ev.pad_force > 0) & (np.abs(ev.pad_tangential) >= (1 - 1e-6) * self.config.skin.mu * ev.pad_force) \
+            if self.pad_anchors is not None else np.zeros_like(ev.pad_force, dtype=bool)
         current = self.sensors['current'].read(self.servo_model.current(motor_torque), rng, **read)
         pwm = self.sensors['pwm'].read(self.servo_model.pwm(motor_torque, speed), rng, **read)
         return SimSample(
             stamp_ns=int(round(t * 1e9)), joints=measured, current=current, pwm=np.clip(pwm, -1, 1),
             true_wrench=self.true_wrench(ev), limb_displacement=pose - self.rest_pose,
-            true_joints=q.copy(), closed=self.closed, slipping=self.slipping)
+            true_joints=q.copy(), closed=self.closed, slipping=bool(self.slipping or sliding.any()),
+            pads_sliding=sliding)

@@ -59,10 +59,14 @@ def test_ideal_simulation_is_recovered_by_the_analytical_model(profile):
 
 
 def limb_balance(sim, state, ev, forces_prox, forces_dist, normals_prox, normals_dist):
-    """Net wrench on the limb from independent sums: pads, palm, person (profile + arm)."""
+    """Net wrench on the limb from independent sums: pads (normal and, with skin friction,
+    tangential along each phalanx: the normal turned back by 90°), palm, person (profile +
+    arm)."""
     side, y = sim.physics.side, sim.physics.y
-    fx = -side * (forces_prox * normals_prox.real + forces_dist * normals_dist.real)
-    fz = forces_prox * normals_prox.imag + forces_dist * normals_dist.imag
+    pads = forces_prox * normals_prox + forces_dist * normals_dist \
+        + ev.pad_tangential[:, 0] * normals_prox / 1j + ev.pad_tangential[:, 1] * normals_dist / 1j
+    fx = -side * pads.real
+    fz = pads.imag
     pose = state[-3:]
     hold = -np.asarray(sim.config.hold_stiffness) * pose
     person = sim.profile.sample(sim.last_t) * (1, 1, 1 if sim.twist_held else 0)
@@ -84,11 +88,18 @@ def test_equilibrium_of_every_body_in_the_compliant_gripper(realism):
     model = AnalyticalModel(FOUR)
     friction = PASSIVE_FRICTION.torque if realism.friction else 0.0
     geo = FOUR.geometry
-    # Q2 = c2 f2 is off by at most the joint friction τ_c; Q1 = c1 f1 + (a cos θ2 + c2) f2
-    # by τ_c plus what f2's error carries over.
-    distal_tolerance = JOINT_TOLERANCE / geo.c2 + friction / geo.c2
-    proximal_tolerance = (JOINT_TOLERANCE + friction) / geo.c1 + (geo.a + geo.c2) / geo.c1 * distal_tolerance
     for state, ev in snapshots:
+        # The skin's shear at a pad acts with moment arm w/2 about its own joint, and the
+        # distal pad's with at most a + w/2 about the proximal joint: the frictionless
+        # estimator reads it as normal force.
+        shear = np.abs(ev.pad_tangential).max(0)
+        assert (np.abs(ev.pad_tangential) <= sim.config.skin.mu * ev.pad_force + 1e-12).all()
+        # Q2 = c2 f2 is off by at most the joint friction τ_c and the shear's moment;
+        # Q1 = c1 f1 + (a cos θ2 + c2) f2 by those plus what f2's error carries over.
+        distal_tolerance = (JOINT_TOLERANCE + friction + shear[1] * geo.w / 2) / geo.c2
+        proximal_tolerance = (JOINT_TOLERANCE + friction + shear[0] * geo.w / 2
+                              + shear[1] * (geo.a + geo.w / 2)) / geo.c1 \
+            + (geo.a + geo.c2) / geo.c1 * distal_tolerance
         q = state[:12].reshape(4, 3)
         st = model.finger_statics(q)
         assert np.abs(st.distal_force - ev.pad_force[:, 1]).max() <= distal_tolerance
@@ -111,26 +122,28 @@ def test_equilibrium_of_every_body_in_the_compliant_gripper(realism):
 @pytest.mark.parametrize('profile', ['push_x', 'pull_free'])
 def test_equilibrium_and_five_bar_of_the_rigid_gripper(profile):
     """2-finger rigid gripper: the joint and limb residuals vanish, the coupler keeps its
-    length (stiff link: stretch = force / 2e5 N/m, < 0.1 mm for forces under 20 N), the
+    length (stiff link: stretch = force / 2e5 N/m, < 0.15 mm for forces under 30 N), the
     published θ1 is the five-bar value, and no part of a finger goes deeper into the
-    forearm than its soft tissue (the contact model's tolerance)."""
+    forearm than its soft tissue (the contact model's tolerance); a pull free (up to 20 N)
+    presses the pads onto the bone layer, 20 times stiffer, which stops them within 1 mm."""
     sim, samples, snapshots = run(TWO, profile, Realism.ideal(), duration=5.0, every=9)
     geo = TWO.geometry
+    deepest = sim.limb.tissue_depth + (0.001 if profile == 'pull_free' else 0.0)
     for state, ev in snapshots:
         q = state[:6].reshape(2, 3)
         pts = finger_points(geo, q[:, 0], q[:, 1], q[:, 2])
-        assert np.abs(np.abs(pts.p2 - pts.p3) - geo.c).max() < 1e-4
+        assert np.abs(np.abs(pts.p2 - pts.p3) - geo.c).max() < 1.5e-4
         assert np.abs(ev.finger_residual).max() <= JOINT_TOLERANCE
         assert np.abs(ev.limb_residual[:2]).max() <= LIMB_FORCE_TOLERANCE
         assert abs(ev.limb_residual[2]) <= LIMB_TORQUE_TOLERANCE
-        assert ev.pad_depth.max() <= sim.limb.tissue_depth
-        assert sim.physics.penetrations(state).max() <= sim.limb.tissue_depth
+        assert ev.pad_depth.max() <= deepest
+        assert sim.physics.penetrations(state).max() <= deepest
     joints = np.array([s.joints for s in samples])
     true_joints = np.array([s.true_joints for s in samples])
     np.testing.assert_allclose(joints[..., 1], five_bar_theta1(geo, joints[..., 0], joints[..., 2]))
-    # The true θ1 differs by the coupler's stretch only: < 1e-4 m over the ~40 mm the
-    # loop turns it about, < 2.5e-3 rad.
-    assert np.abs(joints[..., 1] - true_joints[..., 1]).max() < 2.5e-3
+    # The true θ1 differs by the coupler's stretch only: < 1.5e-4 m over the ~40 mm the
+    # loop turns it about, < 3.75e-3 rad.
+    assert np.abs(joints[..., 1] - true_joints[..., 1]).max() < 3.75e-3
     truth = np.array([s.true_wrench for s in samples])
     assert np.ptp(truth[:, 0 if profile == 'push_x' else 1]) > 3.0   # the person's pushes arrive
 
@@ -187,20 +200,21 @@ def test_gripper_offset_loads_the_grasp():
 
 def test_realism_parse():
     assert Realism.parse('ideal') == Realism.ideal()
-    assert Realism.parse('friction,noise') == Realism(False, True, True, False, False)
+    assert Realism.parse('friction,noise') == Realism(False, True, True, False, False, False)
     with pytest.raises(ValueError, match='unknown realism'):
         Realism.parse('friction,wind')
 
 
 def test_a_push_beyond_the_grasp_slips_instead_of_failing():
-    """30 N sideways is more than the 4-finger grasp resists (its servos yield at 0.18 N·m):
-    the simulator keeps running, flags the samples `slipping`, and what reaches the
-    gripper is a real equilibrium with less than the person asked for."""
+    """60 N sideways is more than the 4-finger grasp resists (its servos yield at 0.18 N·m,
+    its pads slide on the skin): the simulator keeps running, flags the samples
+    `slipping`, and what reaches the gripper is a real equilibrium with less than the
+    person asked for."""
     sim = GraspSimulator(FOUR, 'hold', seed=0, realism=Realism.full())
-    samples = [sim.step(k / RATE, human_wrench=(30.0, 0, 0)) for k in range(6)]
+    samples = [sim.step(k / RATE, human_wrench=(60.0, 0, 0)) for k in range(6)]
     assert any(s.slipping for s in samples)
     last = samples[-1]
-    assert 5.0 < last.true_wrench[0] < 30.0
+    assert 5.0 < last.true_wrench[0] < 60.0
     ev = sim.last_evaluation
     assert np.abs(ev.finger_residual).max() <= JOINT_TOLERANCE
     assert np.abs(ev.limb_residual[:2]).max() <= LIMB_FORCE_TOLERANCE
