@@ -9,6 +9,7 @@ setup(
     version='0.1.0',
     packages=find_packages(include=[
         'compliance_controller', 'compliance_controller.*',
+        'grip_controller', 'grip_controller.*',
         'msg_conventions', 'msg_conventions.*',
         'gripper_model', 'gripper_model.*',
         'force_estimator', 'force_estimator.*',
@@ -35,6 +36,7 @@ setup(
             'gripper_driver = gripper_driver.node:main',
             'phri = phri_tools.cli:main',
             'compliance_controller = compliance_controller.node:main',
+            'grip_controller = grip_controller.node:main',
         ],
     },
 )

@@ -1,4 +1,5 @@
-"""force_estimator node: joint_states in, interaction_wrench out, one per sample."""
+"""force_estimator node: joint_states in, interaction_wrench out, one per sample; for a
+compliant gripper also contact_forces (per finger normal, tangential, squeeze: contact.py)."""
 import sys
 import time
 from functools import partial
@@ -10,10 +11,13 @@ from std_srvs.srv import Trigger
 
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
+from msg_conventions.contact import contact_effort
 from msg_conventions.joints import JointError, JointLayout
 from msg_conventions.pairing import StampPairer
 from msg_conventions.ros import Health, RateMeter, contract_qos, declare_parameters, run_node, stamp_to_ns, wrench_msg
 
+from .analytical import AnalyticalModel
+from .contact import ContactForces
 from .estimator import METHODS, EstimatorError, SampleRejected, WrenchEstimator, make_model
 
 PARAMETERS = {
@@ -22,7 +26,9 @@ PARAMETERS = {
     'method': ('analytical', f'estimation method, one of {list(METHODS)}'),
     'model_path': ('', 'trained model file from `phri train` (learned and hybrid methods)'),
     'frame_id': (names.DEFAULT_FRAME, 'frame_id of the published wrench (the gripper frame)'),
-    'tare_window': (10, 'number of latest samples whose mean wrench ~/tare takes as the zero', (1, 100_000)),
+    'tare_window': (10, 'number of latest samples whose mean wrench ~/tare takes as the zero; also '
+                    'the samples in contact that are the grasp of contact_forces (again after ~/tare)',
+                    (1, 100_000)),
     'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
 }
 
@@ -42,6 +48,12 @@ class ForceEstimatorNode(Node):
         self.actuator_layout = JointLayout(self.description.n_fingers, ('actuator',))
 
         self.publisher = self.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, contract_qos())
+        self.contacts = None
+        if self.description.finger_type == 'compliant':
+            # The analytical pad forces, whatever the wrench method (grip control reads them).
+            self.contacts = ContactForces(AnalyticalModel(self.description), param('tare_window'))
+            self.contact_names = list(names.contact_force_names(self.description.n_fingers))
+            self.contact_publisher = self.create_publisher(JointState, names.CONTACT_FORCES, contract_qos())
         if self.estimator.needs_actuators:
             # joint_states and both actuator topics of one sample carry the same stamp.
             self.pairer = StampPairer((names.JOINT_STATES, names.ACTUATOR_CURRENT, names.ACTUATOR_PWM))
@@ -89,6 +101,10 @@ class ForceEstimatorNode(Node):
             return
         self.publisher.publish(wrench_msg(msg.header.stamp, self.frame_id, fx, fz, tz))
         self.published += 1
+        if self.contacts is not None:
+            contact = JointState(name=self.contact_names, effort=contact_effort(*self.contacts.step(sample)))
+            contact.header.stamp, contact.header.frame_id = msg.header.stamp, self.frame_id
+            self.contact_publisher.publish(contact)
 
     def drop(self, cause: str, detail: str, count: int = 1):
         self.estimator.reject(cause, count)
@@ -101,6 +117,8 @@ class ForceEstimatorNode(Node):
         except EstimatorError as exc:
             response.success, response.message = False, str(exc)
             return response
+        if self.contacts is not None:
+            self.contacts.rereference()
         response.success = True
         response.message = (f'tared: offset Fx {offset[0]:.3f} N, Fz {offset[1]:.3f} N, '
                             f'Tz {offset[2]:.4f} N·m')

@@ -30,6 +30,8 @@ class Sample:
                  the node differentiates against stamp_ns).
     true_wrench  (3,) [Fx, Fz, Tz] the limb really exerts on the gripper, where the backend
                  knows it (the simulator), else None; published on ground_truth/wrench.
+    true_limb_pose  (3,) [x, z, φ] the forearm's displacement in the grasp [m, m, rad], where
+                 the backend knows it (the simulator), else None; ground_truth/limb_pose.
     """
 
     stamp_ns: int
@@ -38,6 +40,7 @@ class Sample:
     pwm: np.ndarray | None = None
     device_time: float | None = None
     true_wrench: np.ndarray | None = None
+    true_limb_pose: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -69,6 +72,10 @@ class Backend(Protocol):
     def grip(self, close: bool) -> str:
         """Close (True) or open (False) the grasp; returns a message for the service
         response, raises BackendError when the command could not be sent."""
+
+    def set_grip(self, duty: np.ndarray) -> str:
+        """Squeeze by a closing goal PWM duty ratio per finger (a checked, bounded grip
+        command); raises BackendError when it could not be sent."""
 
     def diagnostics(self) -> tuple[int, str, dict[str, str]]:
         """(level OK/WARN/ERROR, one-line summary, key -> value) for /diagnostics."""

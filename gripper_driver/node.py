@@ -23,7 +23,10 @@ The three take the contract's QoS, which the standard overrides change, e.g.
                     samples by cause, last error, time since the last sample; hardware_id
                     is the port (or `sim`)
 Service ~/grip (std_srvs/SetBool), while active: true closes with the configured grasp
-command, false opens. On shutdown the backend leaves the servos safe (relaxed / zero PWM).
+command, false opens. Subscribes grip_cmd (JointState, effort = closing goal PWM duty per
+actuator joint), while active: checked and capped at the comfort bound by
+`grip_command.GripGate`, refused commands are counted by cause, never forwarded. On
+shutdown the backend leaves the servos safe (relaxed / zero PWM).
 
 Backends. The `backend` parameter picks a factory from BACKENDS: a function
 `factory(description, parameters, grasp, logger, now_ns) -> Backend` that takes the node's
@@ -43,7 +46,7 @@ import threading
 import time
 
 import numpy as np
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
@@ -51,9 +54,19 @@ from std_srvs.srv import SetBool
 
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
-from msg_conventions.ros import Health, RateMeter, contract_qos, declare_parameters, ns_to_stamp, run_node, wrench_msg
+from msg_conventions.ros import (
+    Health,
+    RateMeter,
+    contract_qos,
+    declare_parameters,
+    ns_to_stamp,
+    pose_msg,
+    run_node,
+    wrench_msg,
+)
 
 from .backend import ERROR, WARN, BackendError, GraspCommand, Sample
+from .grip_command import GripCommandRefused, GripGate
 from .joints import JointCompleter
 from .protocols import PROTOCOLS
 from .protocols.drops import implausible
@@ -117,6 +130,9 @@ class GripperDriverNode(LifecycleNode):
         self._last_sample_time = None
         self._rate = RateMeter()
         self.create_service(SetBool, '~/grip', self.on_grip)
+        self.grip_gate = None
+        self.grip_refused: dict[str, int] = {}
+        self.create_subscription(JointState, names.GRIP_CMD, self.on_grip_cmd, contract_qos())
         self.health = Health(self, 'driver', self.param('diagnostics_period'), self.report)
         if self.param('autostart'):
             if self.trigger_configure() != SUCCESS:
@@ -165,6 +181,9 @@ class GripperDriverNode(LifecycleNode):
         self.actuator_pwm = self.sensor_publisher(JointState, names.ACTUATOR_PWM)
         self.ground_truth = (self.sensor_publisher(WrenchStamped, names.GROUND_TRUTH_WRENCH)
                              if self.backend_name == 'sim' else None)
+        self.limb_truth = (self.sensor_publisher(PoseStamped, names.GROUND_TRUTH_LIMB_POSE)
+                           if self.backend_name == 'sim' else None)
+        self.grip_gate = GripGate(self.description, closed=(self.backend_name == 'sim'))
         self.backend.start(self.on_sample)
 
     def new_velocity_filter(self) -> VelocityFilter:
@@ -192,6 +211,8 @@ class GripperDriverNode(LifecycleNode):
     def on_deactivate(self, state) -> TransitionCallbackReturn:
         with self._streaming_lock:
             self._streaming = False
+        if self.grip_gate is not None:
+            self.grip_gate.closed = False     # relaxed: a grip command must not close it again
         try:
             self.backend.relax()
         except BackendError as exc:
@@ -259,6 +280,8 @@ class GripperDriverNode(LifecycleNode):
                 publisher.publish(actuator)
         if self.ground_truth is not None and sample.true_wrench is not None:
             self.ground_truth.publish(wrench_msg(stamp, self.frame_id, *sample.true_wrench))
+        if self.limb_truth is not None and sample.true_limb_pose is not None:
+            self.limb_truth.publish(pose_msg(stamp, self.frame_id, *sample.true_limb_pose))
         self.published += 1
         self._last_sample_time = time.monotonic()
 
@@ -275,11 +298,22 @@ class GripperDriverNode(LifecycleNode):
         try:
             response.message = self.backend.grip(bool(request.data))
             response.success = True
+            self.grip_gate.closed = bool(request.data)
             self.get_logger().info(f'~/grip {request.data}: {response.message}')
         except BackendError as exc:
             response.success, response.message = False, str(exc)
             self.get_logger().warning(f'~/grip {request.data} failed: {exc}')
         return response
+
+    def on_grip_cmd(self, msg: JointState):
+        try:
+            if self.state != 'active' or self.grip_gate is None:
+                raise GripCommandRefused('inactive', f'the driver is {self.state}: grip commands need it active')
+            self.backend.set_grip(self.grip_gate.accept(msg.name, msg.effort))
+        except (GripCommandRefused, BackendError) as exc:
+            cause = getattr(exc, 'cause', 'not_sent')
+            self.grip_refused[cause] = self.grip_refused.get(cause, 0) + 1
+            self.health.log_first(f'grip_cmd_{cause}', f'refusing grip commands ({cause}): {exc}')
 
     def report(self):
         now = time.monotonic()
@@ -301,6 +335,9 @@ class GripperDriverNode(LifecycleNode):
             values['seconds_since_last_sample'] = 'never' if age is None else f'{age:.3f}'
             values.update(backend_values)
         values.update({f'dropped_{cause}': n for cause, n in sorted(dict(self.dropped).items())})
+        if self.grip_gate is not None:
+            values.update({'grip_cmd_accepted': self.grip_gate.accepted, 'grip_cmd_bounded': self.grip_gate.bounded})
+        values.update({f'grip_cmd_refused_{cause}': n for cause, n in sorted(dict(self.grip_refused).items())})
         if self.last_error:
             values['last_node_error'] = self.last_error
         return level, summary, self.hardware_id, values

@@ -67,9 +67,21 @@ class SerialBackend:
 
     def grip(self, close: bool) -> str:
         command, what = self._command(close)
+        self._write(command)
+        return f'sent: {what}'
+
+    def set_grip(self, duty) -> str:
+        """A grip command: closing goal PWM duty per finger (the protocol's CLOSE_PWM)."""
+        try:
+            command = self.protocol.close_pwm(duty)
+        except ProtocolError as exc:
+            raise BackendError(str(exc)) from exc
+        self._write(command)
+        return 'sent: grip'
+
+    def _write(self, command: bytes):
         if self.link is None or not self.link.write(command):
             raise BackendError(self.link.last_error if self.link else 'backend not started')
-        return f'sent: {what}'
 
     def diagnostics(self):
         link = self.link

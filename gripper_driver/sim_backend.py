@@ -5,13 +5,21 @@ exactly what the serial backend delivers (joint angles, servo current and PWM, o
 `Sample` per step, stamped when it is taken), plus the simulator's true wrench, which the
 node publishes on `ground_truth/wrench`. The person's profile repeats every
 `sim_profile_period` seconds; `~/grip` closes and opens the simulated grasp, and stopping
-opens it (the simulated servos relax).
+opens it (the simulated servos relax). The forearm's pose in the grasp goes with each
+sample (`ground_truth/limb_pose`). A grip command (goal PWM duty per finger) sets the
+simulated servos' torque limit: duty × SIM_TORQUE_PER_DUTY.
 """
 import threading
 import time
 
 from .backend import ERROR, OK, WARN, BackendError, Sample
 from .sim import PROFILES, GraspSimulator, Profile, Realism, SimulationError
+from .sim.simulator import GRIPPER_SETUP
+
+# The simulator's servo calibration: its closed grasp, 0.18 N·m (the torque the recordings'
+# actuator angles imply, docs/simulator.md), is what the driver's default grasp commands,
+# a goal PWM of 0.28 (250 of 885).
+SIM_TORQUE_PER_DUTY = GRIPPER_SETUP['compliant']['servo']['torque_limit'] / 0.28   # N·m per duty
 
 SIM_PARAMETERS = {
     'sim_profile': ('hold', f'the simulated person: one of {list(PROFILES)}'),
@@ -69,7 +77,7 @@ class SimBackend:
                     self.logger.error(f'simulated grasp lost: {exc}')
             else:
                 on_sample(Sample(self.now_ns(), s.joints, s.current, s.pwm, device_time=t,
-                                 true_wrench=s.true_wrench))
+                                 true_wrench=s.true_wrench, true_limb_pose=s.limb_displacement))
             self.steps += 1
             next_time += self.period
             delay = next_time - time.monotonic()
@@ -93,7 +101,14 @@ class SimBackend:
     def grip(self, close: bool) -> str:
         with self.lock:
             self.sim.grip(bool(close))
+            self.sim.set_grip_torque(self.sim.config.servo.torque_limit)   # the fixed grasp again
         return 'simulated grasp ' + ('closing' if close else 'opening')
+
+    def set_grip(self, duty) -> str:
+        """A grip command: goal PWM duty per finger -> the simulated servos' torque limit."""
+        with self.lock:
+            self.sim.set_grip_torque(SIM_TORQUE_PER_DUTY * duty)
+        return 'simulated grip set'
 
     def diagnostics(self):
         level = ERROR if self.failures else (WARN if self.late_steps else OK)
@@ -102,6 +117,7 @@ class SimBackend:
         return level, summary, {
             'sim_profile': self.profile.name, 'sim_realism': self.realism.label(),
             'sim_time': f'{self.steps * self.period:.2f}', 'sim_grasp_closed': str(self.sim.closed),
+            'sim_torque_limit': ' '.join(f'{v:.3f}' for v in self.sim.torque_limit),
             'sim_late_resyncs': str(self.late_steps), 'sim_failures': str(self.failures),
         }
 

@@ -94,6 +94,14 @@ class SignalLimits:
 
 
 @dataclass(frozen=True)
+class ComfortBound:
+    """The most the grip may squeeze the limb (docs/grip_controller.md)."""
+
+    max_finger_force: float          # N, one finger's normal force on the limb (both pads)
+    max_grip_pwm: float              # goal PWM duty ratio the grip command may reach
+
+
+@dataclass(frozen=True)
 class GripperDescription:
     name: str
     source: str
@@ -107,6 +115,7 @@ class GripperDescription:
     actuator: str
     measured_joints: tuple[str, ...]
     limits: SignalLimits
+    comfort: ComfortBound | None = None   # None: no grip regulation for this gripper
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -263,6 +272,11 @@ def parse_description(data, source: str) -> GripperDescription:
     if not limits.distal[0] <= contact_threshold <= limits.distal[1]:
         top.fail('contact_threshold', f'{contact_threshold} rad lies outside the distal joint\'s range {limits.distal}')
 
+    comfort = top.sub('comfort', optional=True)
+    if comfort is not None:
+        comfort = ComfortBound(comfort.number('max_finger_force', 0.0, 100.0, unit='N'),
+                               comfort.number('max_grip_pwm', 0.0, 1.0))
+
     return GripperDescription(
         name=top.text('name'),
         source=source,
@@ -276,4 +290,5 @@ def parse_description(data, source: str) -> GripperDescription:
         actuator=top.text('actuator'),
         measured_joints=tuple(measured),
         limits=limits,
+        comfort=comfort,
     )

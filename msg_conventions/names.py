@@ -13,6 +13,8 @@ GROUND_TRUTH_WRENCH = 'ground_truth/wrench'
 GROUND_TRUTH_LIMB_POSE = 'ground_truth/limb_pose'   # simulated bags: the limb's displacement in the grasp
 BASELINE_WRENCH = 'baseline/interaction_wrench'
 TWIST_CMD = 'twist_cmd'
+GRIP_CMD = 'grip_cmd'                  # grip controller -> driver: goal PWM duty per actuator joint
+CONTACT_FORCES = 'contact_forces'      # estimator: per-finger normal / tangential / squeeze [N]
 DIAGNOSTICS = '/diagnostics'
 
 # Per-finger joint roles, in the order the core's arrays use: [θa, θ1, θ2].
@@ -51,3 +53,11 @@ def joint_names(n_fingers: int) -> tuple[str, ...]:
 
 def actuator_joint_names(n_fingers: int) -> tuple[str, ...]:
     return tuple(joint_name(f, 'actuator') for f in range(1, n_fingers + 1))
+
+
+CONTACT_QUANTITIES = ('normal', 'tangential', 'squeeze')
+
+
+def contact_force_names(n_fingers: int) -> tuple[str, ...]:
+    """Names of `contact_forces` entries, finger by finger: finger{i}_normal, _tangential, _squeeze."""
+    return tuple(f'finger{f}_{q}' for f in range(1, n_fingers + 1) for q in CONTACT_QUANTITIES)

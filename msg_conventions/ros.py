@@ -5,7 +5,7 @@ import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -181,6 +181,18 @@ def wrench_msg(stamp, frame_id: str, force_x: float, force_z: float, torque_z: f
     msg.wrench.force.x = float(force_x)
     msg.wrench.force.z = float(force_z)
     msg.wrench.torque.z = float(torque_z)
+    return msg
+
+
+def pose_msg(stamp, frame_id: str, x: float, z: float, phi: float) -> PoseStamped:
+    """The forearm's planar pose in the grasp: position (x, 0, z) [m], yaw φ about Z [rad]."""
+    msg = PoseStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.pose.position.x = float(x)
+    msg.pose.position.z = float(z)
+    msg.pose.orientation.z = math.sin(phi / 2)
+    msg.pose.orientation.w = math.cos(phi / 2)
     return msg
 
 

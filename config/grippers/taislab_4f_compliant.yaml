@@ -43,3 +43,10 @@ limits:
   distal: [-0.5, 2.0]       # rad
   current: [-3.0, 3.0]      # A
   pwm: [-1.0, 1.0]          # duty ratio
+# Comfort bound of the grip (docs/grip_controller.md): a finger's normal force on the limb,
+# both pads, at most 10 N (5 N a pad: 5.8 mm into the simulated median forearm's 10 mm of
+# soft tissue, 9.6 mm into the softest drawn; never onto bone), and the goal PWM at which
+# the simulated median forearm carries that at rest (docs/simulator.md: 0.30 N·m, duty 0.46).
+comfort:
+  max_finger_force: 10.0
+  max_grip_pwm: 0.46

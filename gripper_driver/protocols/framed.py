@@ -251,19 +251,25 @@ class PhriFrameV1:
     def _command(self, frame_type: int, payload: bytes = b'') -> bytes:
         return encode_frame(frame_type, next(self._seq), payload)
 
-    def _fingers(self, value: float, scale: float, what: str) -> bytes:
-        units = round(value / scale) if np.isfinite(value) else -1
-        if not 0 <= units <= 32767:
+    def _fingers(self, value, scale: float, what: str) -> bytes:
+        """N, then one i16 per finger: `value` is one for all fingers or one per finger."""
+        try:
+            values = np.broadcast_to(np.asarray(value, dtype=float), (self.n_fingers,))
+        except ValueError as exc:
+            raise ProtocolError(f'{what}: one value or {self.n_fingers}, got {value!r}') from exc
+        units = [round(v / scale) if np.isfinite(v) else -1 for v in values]
+        if not all(0 <= u <= 32767 for u in units):
             raise ProtocolError(f'{what} must be finite, >= 0 and at most {32767 * scale:g}; got {value}')
-        return struct.pack(f'<B{self.n_fingers}h', self.n_fingers, *[units] * self.n_fingers)
+        return struct.pack(f'<B{self.n_fingers}h', self.n_fingers, *units)
 
     def open(self, duty: float) -> bytes:
         if not duty <= 1.0:
             raise ProtocolError(f'opening duty ratio must be in [0, 1], got {duty}')
         return self._command(OPEN, self._fingers(duty, PWM_SCALE, 'opening duty ratio'))
 
-    def close_pwm(self, duty: float) -> bytes:
-        if not duty <= 1.0:
+    def close_pwm(self, duty) -> bytes:
+        """CLOSE_PWM with a goal PWM duty ratio: one for all fingers or one per finger."""
+        if not np.all(np.asarray(duty, dtype=float) <= 1.0):
             raise ProtocolError(f'closing duty ratio must be in [0, 1], got {duty}')
         return self._command(CLOSE_PWM, self._fingers(duty, PWM_SCALE, 'closing duty ratio'))
 

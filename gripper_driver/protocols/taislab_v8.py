@@ -148,8 +148,10 @@ class TaislabV8:
             raise ProtocolError(f'duty ratio must be in [0, 1], got {duty}')
         return int(round(duty * PWM_FULL_SCALE))
 
-    def close_pwm(self, duty: float) -> bytes:
-        return self._pwm_line([self._units(duty)] * N_FINGERS)
+    def close_pwm(self, duty) -> bytes:
+        """Close with a goal PWM duty ratio: one for all fingers or one per finger."""
+        duties = np.broadcast_to(np.asarray(duty, dtype=float), (N_FINGERS,))
+        return self._pwm_line([self._units(d) for d in duties])
 
     def open(self, duty: float) -> bytes:
         return self._pwm_line([-self._units(duty)] * N_FINGERS)

@@ -25,7 +25,7 @@ def installed(tmp_path_factory):
 
 
 def test_colcon_installs_executables_config_and_the_package_marker(installed):
-    for executable in ('force_estimator', 'gripper_driver', 'compliance_controller', 'phri'):
+    for executable in ('force_estimator', 'gripper_driver', 'compliance_controller', 'grip_controller', 'phri'):
         assert (installed / 'lib' / 'phri_gripper' / executable).exists(), executable
     share = installed / 'share' / 'phri_gripper'
     assert (share / 'package.xml').exists()
@@ -37,6 +37,7 @@ def test_colcon_installs_executables_config_and_the_package_marker(installed):
     ('force_estimator', 'estimating the interaction wrench'),
     ('gripper_driver', 'with the sim backend'),
     ('compliance_controller', 'compliance controller ready'),
+    ('grip_controller', 'grip controller ready'),
 ])
 def test_installed_node_starts_and_stops_cleanly(installed, executable, ready):
     # What `source install/setup.bash` would set for this package (no ROS install here).

@@ -8,7 +8,8 @@ from test.support.rosutil import NodeProcess, TestNode, node_parameters
 
 NODES = [('force_estimator', 'estimating the interaction wrench'),
          ('gripper_driver', 'with the sim backend'),
-         ('compliance_controller', 'compliance controller ready')]
+         ('compliance_controller', 'compliance controller ready'),
+         ('grip_controller', 'grip controller ready')]
 
 
 @pytest.mark.parametrize('name, ready', NODES)

@@ -1,0 +1,130 @@
+"""Grip regulation by the friction cone, after the grip-control paper: its eq. 1 and the
+grip-state action table (Table 1). Pure numpy, no rclpy.
+
+Per finger i, from the estimator's contact forces (normal N_i, tangential T_i, squeeze
+S_i, docs/grip_controller.md), the ratio of eq. 1
+
+    R_i = μ N_i / T_i          (μ = 0.5, the paper's conservative friction coefficient)
+
+picks an action in Table 1 (paper's bands):
+
+    R < 0.95          no or poor grip      close 2 steps
+    0.95 <= R < 1.25  loose grip           close 1 step
+    1.25 <= R <= 1.45 stable grip          no change
+    R > 1.45          tight grip           open 2 steps
+
+A step is `step` of goal PWM duty. The grip never opens below `floor` (the fixed grasp
+it started from: regulation adds grip under load and gives it back after) and never
+closes past the comfort bound of the gripper description: neither past its
+`max_grip_pwm` nor while a finger's squeeze S_i is at its `max_finger_force`. There it
+holds and lets the limb slide out; it never squeezes harder. A squeeze above the bound
+(the person pushing into a finger) opens that finger by a step. A finger whose load
+would need more normal force than the bound gives (safety factor × T_i / μ against its
+pad's normal force scaled up to the bound) is reported `beyond_bound`: the limb will
+slide there whatever the grip does.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from gripper_model.description import ComfortBound
+
+CLOSE_2, CLOSE_1, HOLD, OPEN_1, OPEN_2 = 2, 1, 0, -1, -2
+STATE_NAMES = {CLOSE_2: 'no_grip', CLOSE_1: 'loose', HOLD: 'stable', OPEN_1: 'over_comfort_bound',
+               OPEN_2: 'tight'}
+
+
+class RegulatorError(ValueError):
+    """Parameters the regulator cannot run with."""
+
+
+@dataclass(frozen=True)
+class GripTable:
+    """Eq. 1 and Table 1 of the grip-control paper, plus the step size."""
+
+    mu: float = 0.5                 # conservative static friction coefficient
+    safety_factor: float = 1.2      # grip overage (Johansson's 10-40 %, the paper's 1.20)
+    loose: float = 0.95             # R below this: no/poor grip, close 2 steps
+    stable: float = 1.25            # R from loose to this: loose grip, close 1 step
+    tight: float = 1.45             # R above this: tight grip, open 2 steps
+    step: float = 0.005             # goal PWM duty per step (≈ 4.4 of the XC430's 885 units)
+
+    def __post_init__(self):
+        if not 0 < self.mu <= 2:
+            raise RegulatorError(f'mu must be in (0, 2], got {self.mu}')
+        if not 1 <= self.safety_factor <= 3:
+            raise RegulatorError(f'safety_factor must be in [1, 3], got {self.safety_factor}')
+        if not 0 < self.loose < self.stable < self.tight:
+            raise RegulatorError(f'bands must satisfy 0 < loose < stable < tight, got '
+                                 f'{self.loose}, {self.stable}, {self.tight}')
+        if not 0 < self.step <= 0.1:
+            raise RegulatorError(f'step must be in (0, 0.1] duty, got {self.step}')
+
+
+def ratio(normal, tangential, mu):
+    """Eq. 1's μ N / T per finger; inf with no tangential load, 0 with load and no normal."""
+    normal = np.maximum(np.asarray(normal, dtype=float), 0.0)
+    tangential = np.asarray(tangential, dtype=float)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        r = mu * normal / tangential
+    return np.where(tangential > 0, r, np.inf)
+
+
+def table_action(r, table: GripTable):
+    """Table 1: the action (in steps, + closes) for each ratio."""
+    r = np.asarray(r, dtype=float)
+    return np.select([r < table.loose, r < table.stable, r <= table.tight],
+                     [CLOSE_2, CLOSE_1, HOLD], OPEN_2)
+
+
+class GripRegulator:
+    """The grip command (goal PWM duty per finger), one estimate at a time."""
+
+    def __init__(self, n_fingers: int, table: GripTable, comfort: ComfortBound, floor: float):
+        if not 0 <= floor <= comfort.max_grip_pwm:
+            raise RegulatorError(f'floor {floor} must be in [0, the comfort bound '
+                                 f'{comfort.max_grip_pwm}] duty')
+        self.table, self.comfort, self.floor = table, comfort, float(floor)
+        self.command = np.full(n_fingers, self.floor)
+        self.actions = np.zeros(n_fingers, dtype=int)
+        self.at_bound = np.zeros(n_fingers, dtype=bool)
+        self.beyond_bound = np.zeros(n_fingers, dtype=bool)
+
+    def reset(self):
+        """Back to the fixed grasp (on enable and disable)."""
+        self.command[:] = self.floor
+        self.actions[:] = 0
+        self.at_bound[:] = False
+
+    def update(self, normal, tangential, squeeze) -> np.ndarray:
+        """The new command (n_fingers,) after one estimate of the contact forces [N]."""
+        t, c = self.table, self.comfort
+        tangential = np.asarray(tangential, dtype=float)
+        squeeze = np.asarray(squeeze, dtype=float)
+        action = table_action(ratio(normal, tangential, t.mu), t)
+        # The grip is a force between opposing fingers: it changes on all of them together,
+        # as the finger that needs most asks (tightening one side alone would push the limb
+        # along with the person); opening needs every finger tight. The grip force is the
+        # squeeze every finger applies, the least of them: a finger's excess over it is the
+        # person pushing into that finger, not the grip.
+        grip = squeeze.min()
+        action = np.full_like(action, action.max())
+        at_bound = grip >= c.max_finger_force or self.command.max() >= c.max_grip_pwm
+        closing = action > 0
+        action = np.where(closing & at_bound, HOLD, action)
+        if grip > c.max_finger_force:
+            action = np.minimum(action, OPEN_1)
+        self.at_bound = closing & at_bound
+        with np.errstate(divide='ignore', invalid='ignore'):
+            at_most = np.where(squeeze > 0, np.asarray(normal, float) * c.max_finger_force / squeeze, 0.0)
+        self.beyond_bound = t.safety_factor * tangential / t.mu > at_most
+        self.actions = action
+        self.command = np.clip(self.command + action * t.step, self.floor, c.max_grip_pwm)
+        return self.command.copy()
+
+    def run(self, normal, tangential, squeeze) -> np.ndarray:
+        """Offline: the commands (n, F) after each of n estimates, as `update` gives them."""
+        out = np.empty(np.shape(normal))
+        for k in range(len(out)):
+            out[k] = self.update(normal[k], tangential[k], squeeze[k])
+        return out

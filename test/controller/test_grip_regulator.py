@@ -1,0 +1,100 @@
+"""The grip regulator: eq. 1 and Table 1 of the grip-control paper, the fixed grasp as the
+floor, the comfort bound as the ceiling."""
+import numpy as np
+import pytest
+
+from grip_controller.regulator import (
+    CLOSE_1,
+    CLOSE_2,
+    HOLD,
+    OPEN_1,
+    OPEN_2,
+    ComfortBound,
+    GripRegulator,
+    GripTable,
+    RegulatorError,
+    ratio,
+    table_action,
+)
+
+TABLE = GripTable()
+COMFORT = ComfortBound(max_finger_force=10.0, max_grip_pwm=0.46)
+FLOOR = 0.28
+
+
+def test_table_1_bands_and_eq_1():
+    r = [0.0, 0.9499, 0.95, 1.2499, 1.25, 1.45, 1.4501, np.inf]
+    assert table_action(r, TABLE).tolist() == [CLOSE_2, CLOSE_2, CLOSE_1, CLOSE_1, HOLD, HOLD, OPEN_2, OPEN_2]
+    np.testing.assert_allclose(ratio([4.0, 4.0, 0.0, -1.0], [1.0, 0.0, 1.0, 1.0], 0.5), [2.0, np.inf, 0.0, 0.0])
+
+
+def regulator():
+    return GripRegulator(4, TABLE, COMFORT, FLOOR)
+
+
+def test_the_finger_that_needs_most_moves_the_whole_grip():
+    """Finger 2 at R = 0.5 x 2 / 1.2 = 0.83 (no grip): every finger closes 2 steps, though
+    the others are tight; when all are tight again the grip opens 2 steps a time, back to
+    the fixed grasp and no lower."""
+    reg = regulator()
+    normal, squeeze = np.full(4, 2.0), np.full(4, 5.0)
+    u = reg.update(normal, [0.0, 1.2, 0.0, 0.0], squeeze)
+    np.testing.assert_allclose(u, FLOOR + 2 * TABLE.step)
+    u = reg.update(normal, [0.0, 0.75, 0.0, 0.0], squeeze)       # R = 1.33: stable
+    np.testing.assert_allclose(u, FLOOR + 2 * TABLE.step)
+    u = reg.update(normal, [0.0, 0.7, 0.0, 0.0], squeeze)        # R = 1.43: still stable
+    np.testing.assert_allclose(u, FLOOR + 2 * TABLE.step)
+    u = reg.update(normal, [0.0, 0.8, 0.0, 0.0], squeeze)        # R = 1.25: stable edge
+    np.testing.assert_allclose(u, FLOOR + 2 * TABLE.step)
+    u = reg.update(normal, [0.0, 0.9, 0.0, 0.0], squeeze)        # R = 1.11: loose, one step
+    np.testing.assert_allclose(u, FLOOR + 3 * TABLE.step)
+    for _ in range(3):
+        u = reg.update(normal, np.zeros(4), squeeze)             # no load: tight, open
+    np.testing.assert_allclose(u, FLOOR)
+
+
+def test_comfort_bound_caps_the_grip_and_the_limb_is_let_slide():
+    """A load no grip within the bound holds: the grip closes to max_grip_pwm and stays
+    there (reported beyond the bound), never above; a squeeze already at the finger-force
+    bound stops closing at once; a grip squeezing past it opens a step."""
+    reg = regulator()
+    commands = [reg.update(np.full(4, 2.0), np.full(4, 5.0), np.full(4, 5.0)) for _ in range(60)]
+    assert np.max(commands) == pytest.approx(COMFORT.max_grip_pwm)
+    np.testing.assert_allclose(commands[-1], COMFORT.max_grip_pwm)
+    assert reg.at_bound.all() and reg.beyond_bound.all()
+    # 1.2 x 5 / 0.5 = 12 N needed of the pad, which at the bound has 2 x 10 / 5 = 4 N
+    reg = regulator()
+    u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [10.0, 12.0, 11.0, 10.5])
+    np.testing.assert_allclose(u, FLOOR)
+    assert reg.actions.tolist() == [HOLD] * 4
+    reg.command[:] = 0.40
+    u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [10.2, 12.0, 11.0, 10.5])
+    np.testing.assert_allclose(u, 0.40 - TABLE.step)
+    assert reg.actions.tolist() == [OPEN_1] * 4
+    # a person pushing into one finger (its squeeze alone above the bound) is not the grip
+    reg = regulator()
+    u = reg.update(np.full(4, 2.0), [0.0, 1.2, 0.0, 0.0], [12.0, 5.0, 5.0, 12.0])
+    np.testing.assert_allclose(u, FLOOR + 2 * TABLE.step)
+
+
+def test_offline_run_is_the_same_as_one_estimate_at_a_time():
+    rng = np.random.default_rng(3)
+    normal, tangential, squeeze = rng.uniform(0, 4, (3, 200, 4))
+    batch = regulator().run(normal, tangential, squeeze)
+    reg = regulator()
+    online = np.array([reg.update(n, t, s) for n, t, s in zip(normal, tangential, squeeze)])
+    np.testing.assert_array_equal(batch, online)
+    assert (batch >= FLOOR).all() and (batch <= COMFORT.max_grip_pwm).all()
+
+
+@pytest.mark.parametrize('kwargs, match', [
+    (dict(mu=0.0), 'mu'), (dict(safety_factor=0.9), 'safety_factor'),
+    (dict(loose=1.3), 'bands'), (dict(step=0.0), 'step')])
+def test_bad_parameters_are_refused(kwargs, match):
+    with pytest.raises(RegulatorError, match=match):
+        GripTable(**kwargs)
+
+
+def test_floor_above_the_comfort_bound_is_refused():
+    with pytest.raises(RegulatorError, match='floor'):
+        GripRegulator(4, TABLE, COMFORT, 0.5)
