@@ -43,8 +43,6 @@ def check_output(target, inputs=(), force: bool = False, kind: str = 'file') -> 
     if kind not in KINDS:
         raise ValueError(f'kind must be one of {KINDS}, got {kind!r}')
     target = Path(target)
-    if not target.name or target.name in ('.', '..'):
-        raise OutputError(f'{target}: not a file name to write to')
     where = _resolved(target)
     for source in inputs:
         if source is None or str(source) == '':
@@ -58,6 +56,8 @@ def check_output(target, inputs=(), force: bool = False, kind: str = 'file') -> 
         if same:
             raise OutputError(f'{target}: is (or holds, or lies inside) the input {source}; '
                               'refusing to write over an input')
+    if not target.name or target.name in ('.', '..'):
+        raise OutputError(f'{target}: not a file name to write to')
     parent = target.parent if str(target.parent) else Path('.')
     if not parent.is_dir():
         raise OutputError(f'{target}: {parent} ' + ('is not a directory' if parent.exists() else 'does not exist'))
