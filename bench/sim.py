@@ -143,7 +143,7 @@ lower than an idle machine gives; the CPU figures are what one core gives to thi
 `phri evaluate` metrics of the analytical estimate against `ground_truth/wrench`, for every
 `bags/synthetic/taislab_4f_*` bag (commands in bags/synthetic/README.md). On `ideal` bags
 Fx and Tz are the estimator's own physics (errors ~1e-9); Fz is off by the estimator's Fz
-sum (proximal minus distal z components, not the fingers' z balance) and by the palm's
+sum (proximal minus distal z components, negated for REP 103; not the fingers' z balance) and by the palm's
 share. On bags with friction, noise and the other effects on, the error is what those
 effects cost the analytical model.
 

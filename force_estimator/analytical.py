@@ -16,9 +16,10 @@ RMSE on the recorded torque bags is up to 37 % worse: see docs/model.md.
 
 All fingers (eqs. 8-10, with the layout of the gripper description): each phalanx pushes
 the limb with f_n along its inner normal; its x component enters Fx with the finger's
-`side`; Fz is the proximal phalanges' z components minus the distal ones' (the authors'
-sums); Tz = −Σ y_i Fx_i, the moment about Z of each finger's lateral force at its
-position y_i along the forearm.
+`side`; Fz is the authors' sum of the proximal phalanges' z components minus the distal
+ones', negated: the authors' Z points into the palm, the contract's out of it (REP 103,
+docs/frames.md), so +Fz is a pull out of the grasp; Tz = −Σ y_i Fx_i, the moment about Z
+of each finger's lateral force at its position y_i along the forearm.
 
 A finger out of contact (θ2 < contact_threshold) contributes nothing.
 """
@@ -98,13 +99,14 @@ class AnalyticalModel:
         )
 
     def finger_forces(self, joints):
-        """Per finger, its lateral force in gripper X and its z force (proximal minus distal),
-        each (..., n_fingers): the terms eqs. 8-10 sum."""
+        """Per finger, its lateral force in gripper X and its z force along gripper Z (the
+        authors' proximal minus distal, with the sign of the contract's Z), each
+        (..., n_fingers): the terms eqs. 8-10 sum."""
         pts, _, _, _, _, _, f_n1, f_n2, in_contact = self._contact_forces(joints)
         # Each phalanx pushes the limb along its inner normal i * direction.
         proximal = np.where(in_contact, f_n1, 0.0) * (1j * pts.proximal_dir)
         distal = np.where(in_contact, f_n2, 0.0) * (1j * pts.distal_dir)
-        return self.side * (proximal.real + distal.real), proximal.imag - distal.imag
+        return self.side * (proximal.real + distal.real), distal.imag - proximal.imag
 
     def wrench_from_finger_forces(self, finger_fx, finger_fz) -> np.ndarray:
         out = np.empty(finger_fx.shape[:-1] + (3,))

@@ -32,7 +32,7 @@ def test_ideal_simulation_is_recovered_by_the_analytical_model(profile):
     """Friction and noise off: the estimator solves the simulator's physics the other way.
 
     Fx and Tz (the axes the 2022 paper's finger sums observe) within 2 % of the profile's
-    range. Fz: the estimator's published sum (proximal minus distal z components) is not
+    range. Fz: the estimator's published sum (distal minus proximal z components) is not
     the z balance of the fingers, and the palm takes part of any push into it, so Fz is
     checked through the per-pad forces instead: the estimator's virtual-work normal forces
     must equal the simulator's penalty forces (to 1e-5 N: the solver's joint tolerance

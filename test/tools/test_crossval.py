@@ -3,6 +3,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from force_estimator.intent import intent_scores
 from force_estimator.training import cross_validate
@@ -43,3 +44,19 @@ def test_intent_scores_of_a_perfect_and_of_a_mirrored_estimate():
     assert perfect.angle_error_deg < 1e-12 and perfect.magnitude_error_n < 1e-12
     mirrored = intent_scores(truth * [-1, 1, 1], truth)       # left and right swapped
     assert mirrored.binary_accuracy == 0.0 and mirrored.magnitude_error_n == 0.0
+
+
+def test_intent_scores_do_not_see_a_mirrored_z_axis_nor_the_angle_of_a_zero():
+    """Mirroring Z in both the estimate and the truth (a sign convention) changes no score;
+    an estimate of exactly zero has no direction and stays out of the angle error."""
+    rng = np.random.default_rng(3)
+    truth = np.column_stack([rng.normal(0, 5, 500), rng.normal(0, 5, 500), np.zeros(500)])
+    estimate = truth + rng.normal(0, 2, truth.shape)
+    estimate[::7] = 0.0                                     # an open hand reads zero
+    mirror = np.array([1.0, -1.0, 1.0])
+    assert intent_scores(estimate * mirror, truth * mirror) == intent_scores(estimate, truth)
+    directed = intent_scores(estimate, truth).angle_error_deg
+    kept = np.ones(500, bool)
+    kept[::7] = False
+    only_directed = intent_scores(estimate[kept], truth[kept])
+    assert directed == pytest.approx(only_directed.angle_error_deg, rel=1e-12)
