@@ -102,6 +102,16 @@ class ComfortBound:
 
 
 @dataclass(frozen=True)
+class Mount:
+    """Where the fingers and the flange sit in gripper_link (origin at the grasp centre)."""
+
+    finger_base_x: float   # |x| of each proximal joint O1; a finger of side s at x = −s·this [m]
+    finger_base_z: float   # z of the proximal joints [m]
+    palm_z: float          # the palm's surface [m]
+    flange_z: float        # the mounting flange [m], behind the palm
+
+
+@dataclass(frozen=True)
 class GripperDescription:
     name: str
     source: str
@@ -115,6 +125,7 @@ class GripperDescription:
     actuator: str
     measured_joints: tuple[str, ...]
     limits: SignalLimits
+    mount: Mount
     comfort: ComfortBound | None = None   # None: no grip regulation for this gripper
 
     @property
@@ -277,6 +288,15 @@ def parse_description(data, source: str) -> GripperDescription:
         comfort = ComfortBound(comfort.number('max_finger_force', 0.0, 100.0, unit='N'),
                                comfort.number('max_grip_pwm', 0.0, 1.0))
 
+    mount_fields = top.sub('mount')
+    mount = Mount(*(mount_fields.number(key, -1.0, 1.0, unit='m') for key in
+                    ('finger_base_x', 'finger_base_z', 'palm_z', 'flange_z')))
+    if not mount.flange_z < mount.finger_base_z <= mount.palm_z < 0.0:
+        mount_fields.fail('flange_z', 'must lie behind the finger joints, and those at or behind '
+                          f'the palm, behind the grasp centre: got {mount}')
+    if mount.finger_base_x <= 0.0:
+        mount_fields.fail('finger_base_x', f'must be positive, got {mount.finger_base_x}')
+
     return GripperDescription(
         name=top.text('name'),
         source=source,
@@ -291,4 +311,5 @@ def parse_description(data, source: str) -> GripperDescription:
         measured_joints=tuple(measured),
         limits=limits,
         comfort=comfort,
+        mount=mount,
     )

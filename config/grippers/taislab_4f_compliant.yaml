@@ -50,3 +50,10 @@ limits:
 comfort:
   max_finger_force: 10.0
   max_grip_pwm: 0.46
+# Where the fingers and the mounting flange sit in gripper_link (origin at the grasp
+# centre, Z out of the palm toward the limb): the URDF (urdf/) and the simulator read them.
+mount:
+  finger_base_x: 0.020   # |x| of each finger's proximal joint O1 (a finger of side s is at x = −s·this)
+  finger_base_z: -0.030  # z of the proximal joints
+  palm_z: -0.0245        # the palm's surface (a median forearm resting on it is centred at z = 0)
+  flange_z: -0.080       # the mounting flange under the gripper's base (not published: measure yours)

@@ -34,3 +34,10 @@ limits:
   distal: [-0.5, 2.0]       # rad
   current: [-3.0, 3.0]      # A
   pwm: [-1.0, 1.0]          # duty ratio
+# Where the fingers and the mounting flange sit in gripper_link (origin at the grasp
+# centre, Z out of the palm toward the limb): the URDF (urdf/) and the simulator read them.
+mount:
+  finger_base_x: 0.020   # |x| of each finger's proximal joint O1 (a finger of side s is at x = −s·this)
+  finger_base_z: -0.030  # z of the proximal joints
+  palm_z: -0.0245        # the palm's surface
+  flange_z: -0.070       # the mounting flange under the gripper's base (not published: measure yours)

@@ -88,16 +88,14 @@ class SimSample:
     pads_sliding: np.ndarray | None = None   # (F, 2) which pads slide on the skin
 
 
-# Per-gripper simulator constants (the descriptions hold what the papers publish; these are
-# the simulator's own choices, documented in docs/simulator.md).
+# Per-gripper simulator constants (the descriptions hold the gripper's geometry, where the
+# fingers sit included; these are the simulator's own choices, documented in docs/simulator.md).
 GRIPPER_SETUP = {
     'compliant': dict(
-        base_x=0.020, base_z=-0.030, palm_z=-0.0245,
         servo=dict(kp=2.0, torque_limit=0.18, closed_target=2.0, open_target=0.0),
         joint_low=(-0.5, 0.0, 0.0), joint_high=(2.0, 2.5, math.pi / 2),
         initial=(0.35, 1.05, 0.52)),
     'rigid': dict(
-        base_x=0.020, base_z=-0.030, palm_z=-0.0245,
         servo=dict(kp=1.0, torque_limit=0.5, closed_target=0.9, open_target=0.0),
         joint_low=(-0.8, 0.0, 0.0), joint_high=(2.5, 2.5, math.pi / 2),
         initial=(0.4, 1.0, 0.2), return_rest_length=0.040),
@@ -135,10 +133,12 @@ class GraspSimulator:
         servo = Servo(**setup['servo'], inertia=SERVO_INERTIA,
                       damping=self.servo_model.back_emf_damping)
         self.config = PhysicsConfig(
-            base_x=setup['base_x'], base_z=setup['base_z'], limb=self.limb, servo=servo,
+            base_x=description.mount.finger_base_x, base_z=description.mount.finger_base_z,
+            limb=self.limb, servo=servo,
             joint_low=setup['joint_low'], joint_high=setup['joint_high'],
             return_rest_length=setup.get('return_rest_length'),
-            palm_z=setup['palm_z'] + (self.limb.semi_z - 0.0245),
+            # the palm sits where a median limb (semi-axis 0.0245 m) resting on it is centred
+            palm_z=description.mount.palm_z + (self.limb.semi_z - 0.0245),
             hold_stiffness=tuple(hold_stiffness),
             passive_friction=PASSIVE_FRICTION if realism.friction else Friction(),
             servo_friction=GEARBOX_FRICTION if realism.friction else Friction(),
