@@ -14,7 +14,16 @@ from msg_conventions import names
 from msg_conventions.contact import contact_effort
 from msg_conventions.joints import JointError, JointLayout
 from msg_conventions.pairing import StampPairer
-from msg_conventions.ros import Health, RateMeter, contract_qos, declare_parameters, run_node, stamp_to_ns, wrench_msg
+from msg_conventions.ros import (
+    Health,
+    RateMeter,
+    contract_qos,
+    declare_parameters,
+    run_node,
+    sensor_qos_overrides,
+    stamp_to_ns,
+    wrench_msg,
+)
 
 from .analytical import AnalyticalModel
 from .contact import ContactForces
@@ -58,10 +67,12 @@ class ForceEstimatorNode(Node):
             # joint_states and both actuator topics of one sample carry the same stamp.
             self.pairer = StampPairer((names.JOINT_STATES, names.ACTUATOR_CURRENT, names.ACTUATOR_PWM))
             for topic in self.pairer.streams:
-                self.create_subscription(JointState, topic, partial(self.on_part, topic), contract_qos())
+                self.create_subscription(JointState, topic, partial(self.on_part, topic), contract_qos(),
+                                         qos_overriding_options=sensor_qos_overrides())
         else:
             self.pairer = None
-            self.create_subscription(JointState, names.JOINT_STATES, self.on_joint_state, contract_qos())
+            self.create_subscription(JointState, names.JOINT_STATES, self.on_joint_state, contract_qos(),
+                                     qos_overriding_options=sensor_qos_overrides())
         self.create_service(Trigger, '~/tare', self.on_tare)
         self.health = Health(self, 'estimation', param('diagnostics_period'), self.report)
 

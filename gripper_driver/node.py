@@ -48,7 +48,6 @@ import time
 import numpy as np
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
-from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
@@ -62,6 +61,7 @@ from msg_conventions.ros import (
     ns_to_stamp,
     pose_msg,
     run_node,
+    sensor_qos_overrides,
     wrench_msg,
 )
 
@@ -196,7 +196,7 @@ class GripperDriverNode(LifecycleNode):
         """A lifecycle publisher with the contract's QoS, open to the standard overrides."""
         publisher = self.create_lifecycle_publisher(
             msg_type, topic, contract_qos(),
-            qos_overriding_options=QoSOverridingOptions.with_default_policies())
+            qos_overriding_options=sensor_qos_overrides())
         self.publishers_.append(publisher)
         return publisher
 

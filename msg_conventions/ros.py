@@ -8,6 +8,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from . import names
 from .stamps import split_ns, to_ns
@@ -21,6 +22,13 @@ def contract_qos() -> QoSProfile:
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.VOLATILE,
     )
+
+
+def sensor_qos_overrides() -> QoSOverridingOptions:
+    """The standard parameter overrides (reliability, history, depth) for the sensor topics'
+    endpoints, e.g. `-p qos_overrides./gripper/joint_states.subscription.reliability:=best_effort`
+    so a best-effort device driver connects; without one the contract's QoS holds."""
+    return QoSOverridingOptions.with_default_policies()
 
 
 class RateMeter:
