@@ -66,7 +66,7 @@ def test_sim_backend_publishes_what_the_serial_one_does_plus_truth_and_grips():
         assert _call(tn, grip, False).success
         def opened():
             # The servo levers back at their open stop (θa = 0) and nothing pushes the gripper.
-            last = max(recorder.messages[names.GROUND_TRUTH_WRENCH])
+            last = recorder.complete_stamps()[-1]    # the topics arrive independently
             levers = np.array(recorder.messages[names.JOINT_STATES][last].position).reshape(4, 3)[:, 0]
             wrench = recorder.messages[names.GROUND_TRUTH_WRENCH][last].wrench
             return bool(np.all(np.abs(levers) < 0.01) and abs(wrench.force.x) < 1e-9)
