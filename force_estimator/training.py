@@ -213,9 +213,9 @@ def _fit_svrs(X, Y, groups, seed):
 
 
 def cross_validate(recordings: list[Recording], description: GripperDescription, method: str,
-                   regressor: str | None = None, seed: int = 0):
+                   regressor: str | None = None, seed: int = 0, progress=None):
     """Leave-one-recording-out: ({name: (n, 3) wrench of the held-out recording},
-    {name: the model that did not see it})."""
+    {name: the model that did not see it}); `progress(done, total)` after each fold."""
     if len(recordings) < 2:
         raise TrainingError('cross-validation needs at least two recordings')
     predictions, models = {}, {}
@@ -224,6 +224,8 @@ def cross_validate(recordings: list[Recording], description: GripperDescription,
         model = fit(others, description, method, regressor, seed)
         predictions[held_out.name] = predict_recording(model, held_out)
         models[held_out.name] = model
+        if progress:
+            progress(len(models), len(recordings))
     return predictions, models
 
 

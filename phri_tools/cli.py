@@ -23,6 +23,8 @@ from . import play, record, synth
 from .atomic import OutputError, atomic_output, check_output
 from .bagio import BagError
 from .metrics import INTENT_HEADING, MIN_PAIRED_SAMPLES, format_table, intent_line, paired_samples, wrench_metrics
+from .progress import Progress
+from .reference import add_reference_options, reference_at_samples, reference_from_args
 
 USER_ERRORS = (BagError, DescriptionError, EstimatorError, TrainingError, ModelFileError, OutputError)
 PLOT_FORMATS = ('png', 'pdf', 'svg')
@@ -47,19 +49,21 @@ def cmd_estimate(args) -> int:
     inputs = _inputs(args, args.in_bag)
     check_output(args.out_bag, inputs, args.force, 'dir')
     description = load_description(args.gripper)
-    result = estimate_bag(args.in_bag, description, args.method, args.model)
-    with atomic_output(args.out_bag, inputs, args.force, 'dir') as staging:
-        written = write_estimate(result, args.in_bag, staging, args.frame_id)
+    with Progress('phri estimate', 2) as bar:
+        result = estimate_bag(args.in_bag, description, args.method, args.model)
+        bar.update(1, 'writing')
+        with atomic_output(args.out_bag, inputs, args.force, 'dir') as staging:
+            written = write_estimate(result, args.in_bag, staging, args.frame_id)
     print(f'{args.out_bag}: {written} wrenches for {len(result.valid)} joint_states samples '
           f'(dropped: {_drops(result.dropped)})')
     return 0
 
 
-def evaluate_rows(bag, estimate, label: str):
-    """Metrics rows of one estimate and, where the bag has it, the baseline beside it."""
-    truth = bag.wrench_at_samples(names.bag_topic(names.GROUND_TRUTH_WRENCH))
-    if truth is None:
-        raise BagError(f'{bag.path}: no {names.bag_topic(names.GROUND_TRUTH_WRENCH)} to evaluate against')
+def evaluate_rows(bag, estimate, label: str, reference):
+    """Metrics rows of one estimate and, where the bag has it, the baseline beside it, and the
+    reference (`reference.Reference`: any topic and frame) at the joint samples."""
+    truth, done = reference_at_samples(bag.path, bag.stamps_ns, reference)
+    print(f'{bag.path}: {done.line()}')
     estimates = {label: estimate}
     baseline = bag.wrench_at_samples(names.bag_topic(names.BASELINE_WRENCH))
     if baseline is not None:
@@ -85,6 +89,7 @@ def cmd_evaluate(args) -> int:
     if args.plot:
         _check_plot(args)
     description = load_description(args.gripper)
+    reference = reference_from_args(args)
     for path in args.bags:
         if args.topic:
             bag, estimate = _recorded_estimate(path, args.topic, description)
@@ -95,7 +100,7 @@ def cmd_evaluate(args) -> int:
             bag, estimate, label = result.bag, result.wrench, f'{args.method} (ours)'
             dropped = dict(result.dropped)
         counts = f'{int(np.isfinite(estimate).all(axis=1).sum())} estimated, dropped: {_drops(dropped)}'
-        estimates, truth = evaluate_rows(bag, estimate, label)
+        estimates, truth = evaluate_rows(bag, estimate, label, reference)
         _check_paired(path, estimate, truth, dropped)
         print(f'\n{path} ({len(bag.stamps_ns)} samples, {counts})')
         width = max(26, *(len(name) + 2 for name in estimates))
@@ -143,8 +148,11 @@ def cmd_train(args) -> int:
     inputs = _inputs(args, *args.bags)
     check_output(args.output, inputs, args.force)
     description = load_description(args.gripper)
-    recordings = load_recordings(args.bags, description)
-    model = fit(recordings, description, args.method, args.regressor, args.seed)
+    with Progress('phri train', len(args.bags) + 1) as bar:
+        recordings = load_recordings(args.bags, description, reference_from_args(args), report=print,
+                                     progress=bar.part(len(args.bags), 'reading'))
+        bar.update(len(args.bags), 'fitting')
+        model = fit(recordings, description, args.method, args.regressor, args.seed)
     with atomic_output(args.output, inputs, args.force) as staging:
         save_model(staging, model, {'training': model.training})
     dropped = _drops(model.training['dropped'])
@@ -190,6 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--importance', action='store_true',
                    help='with --cv: a permutation feature-importance table (held-out recordings)')
     p.add_argument('--seed', type=int, default=0)
+    add_reference_options(p)
     p.add_argument('bags', nargs='+')
     p.set_defaults(func=cmd_evaluate)
 
@@ -203,6 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--output', required=True, metavar='MODEL', help='model file to write (.npz)')
     p.add_argument('--force', action='store_true', help='replace MODEL if it exists')
+    add_reference_options(p)
     p.add_argument('bags', nargs='+')
     p.set_defaults(func=cmd_train)
 

@@ -13,7 +13,9 @@ from gripper_model.description import load_description
 from msg_conventions.names import WRENCH_AXES, WRENCH_UNITS
 
 from .metrics import INTENT_HEADING, axis_metrics, intent_line
+from .progress import Progress
 from .recordings import load_recordings
+from .reference import reference_from_args
 
 
 def _pooled(estimates: dict, recordings) -> tuple[np.ndarray, np.ndarray]:
@@ -24,20 +26,39 @@ def _pooled(estimates: dict, recordings) -> tuple[np.ndarray, np.ndarray]:
 
 def run_cross_validation(args) -> int:
     description = load_description(args.gripper)
-    recordings = load_recordings(args.bags, description)
     methods = [m.strip() for m in args.methods.split(',') if m.strip()]
-    estimates, models = {}, {}
-    for method in methods:
-        if method == 'analytical':
-            model = AnalyticalModel(description)
-            estimates[method] = {r.name: model.wrench(r.joints) for r in recordings}
-        else:
-            predictions, folds = cross_validate(recordings, description, method, args.regressor, args.seed)
-            label = f'{method} ({next(iter(folds.values())).training["regressor"]})'
-            estimates[label], models[label] = predictions, folds
+    learned = [m for m in methods if m != 'analytical']
+    n = len(args.bags)
+    with Progress('phri evaluate --cv', n * (1 + len(learned) * (2 if args.importance else 1))) as bar:
+        recordings = load_recordings(args.bags, description, reference_from_args(args), report=print,
+                                     progress=bar.part(n, 'reading'))
+        estimates, models = {}, {}
+        for method in methods:
+            if method == 'analytical':
+                model = AnalyticalModel(description)
+                estimates[method] = {r.name: model.wrench(r.joints) for r in recordings}
+            else:
+                predictions, folds = cross_validate(recordings, description, method, args.regressor,
+                                                    args.seed, progress=bar.part(n, method))
+                label = f'{method} ({next(iter(folds.values())).training["regressor"]})'
+                estimates[label], models[label] = predictions, folds
+        gains = {}
+        if args.importance:
+            for label, folds in models.items():
+                step = bar.part(n, 'importance')
+                gains[label] = []
+                for k, r in enumerate(recordings):
+                    gains[label].append(permutation_importance(folds[r.name], [r], args.seed))
+                    step(k + 1, n)
     if all(r.baseline is not None for r in recordings):
         estimates['baseline (authors)'] = {r.name: r.baseline for r in recordings}
+    _print_errors(estimates, recordings, description)
+    for label, per_recording in gains.items():
+        _print_importance(label, per_recording)
+    return 0
 
+
+def _print_errors(estimates: dict, recordings, description):
     print(f'leave-one-recording-out over {len(recordings)} recordings of {description.name}')
     print(f'\n{"pooled, held-out":<26}' + ''.join(f'{a + " RMSE":>16}{"MAE":>9}' for a in WRENCH_AXES))
     for label, per_recording in estimates.items():
@@ -58,19 +79,17 @@ def run_cross_validation(args) -> int:
     for label, per_recording in estimates.items():
         print(intent_line(label, *_pooled(per_recording, recordings)))
 
-    if args.importance:
-        for label, folds in models.items():
-            gains = [permutation_importance(folds[r.name], [r], args.seed) for r in recordings]
-            names = list(gains[0])
-            mean = {n: np.mean([g[n] for g in gains], axis=0) for n in names}
-            # The four that matter most to each axis, in the order of the axis they matter to.
-            top = []
-            for k in range(len(WRENCH_AXES)):
-                top += [n for n in sorted(names, key=lambda n: -mean[n][k])[:4] if n not in top]
-            print(f'\npermutation importance, {label}: RMSE increase on held-out recordings '
-                  '(the top four per axis)')
-            width = max(len(n) for n in top) + 2
-            print(f'{"feature":<{width}}' + ''.join(f'{a:>12}' for a in WRENCH_AXES))
-            for n in top:
-                print(f'{n:<{width}}' + ''.join(f'{v:>12.4f}' for v in mean[n]))
-    return 0
+
+def _print_importance(label: str, gains: list[dict]):
+    names = list(gains[0])
+    mean = {n: np.mean([g[n] for g in gains], axis=0) for n in names}
+    # The four that matter most to each axis, in the order of the axis they matter to.
+    top = []
+    for k in range(len(WRENCH_AXES)):
+        top += [n for n in sorted(names, key=lambda n: -mean[n][k])[:4] if n not in top]
+    print(f'\npermutation importance, {label}: RMSE increase on held-out recordings '
+          '(the top four per axis)')
+    width = max(len(n) for n in top) + 2
+    print(f'{"feature":<{width}}' + ''.join(f'{a:>12}' for a in WRENCH_AXES))
+    for n in top:
+        print(f'{n:<{width}}' + ''.join(f'{v:>12.4f}' for v in mean[n]))

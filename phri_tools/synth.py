@@ -32,6 +32,7 @@ from msg_conventions.stamps import split_ns
 
 from .atomic import atomic_output, check_output
 from .bagio import CONTRACT_QOS, TYPESTORE, WRENCH_TYPE, BagError, wrench_cdr
+from .progress import Progress
 
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 POSE_TYPE = 'geometry_msgs/msg/PoseStamped'
@@ -52,10 +53,15 @@ class SimRun:
 
 
 def simulate(description: GripperDescription, profile: str, seed: int, realism: Realism,
-             duration: float, rate_hz: float, start_ns: int = DEFAULT_START_NS) -> SimRun:
+             duration: float, rate_hz: float, start_ns: int = DEFAULT_START_NS, progress=None) -> SimRun:
+    """`progress(done, total)` hears the samples simulated."""
     sim = GraspSimulator(description, profile, seed, realism, duration=duration, rate_hz=rate_hz)
     n = int(round(duration * rate_hz))
-    samples = [sim.step(k / rate_hz) for k in range(n)]
+    samples = []
+    for k in range(n):
+        samples.append(sim.step(k / rate_hz))
+        if progress:
+            progress(k + 1, n)
     stamps = np.array([start_ns + s.stamp_ns for s in samples], dtype=np.int64)
     return SimRun(description, stamps,
                   np.array([s.joints for s in samples]), np.array([s.true_joints for s in samples]),
@@ -156,7 +162,9 @@ def run(args) -> int:
         raise BagError(f'--realism: {exc}') from exc
     description = load_description(args.gripper)
     try:
-        result = simulate(description, args.profile, args.seed, realism, args.duration, args.rate)
+        with Progress('phri synth', 1) as bar:
+            result = simulate(description, args.profile, args.seed, realism, args.duration, args.rate,
+                              progress=bar.part(1))
     except (SimulationError, ValueError) as exc:
         raise BagError(f'simulation failed: {exc}') from exc
     with atomic_output(args.out_bag, [], args.force, 'dir') as staging:
