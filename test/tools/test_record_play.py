@@ -8,6 +8,7 @@ import threading
 import time
 
 import pytest
+import yaml
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.rosbag2 import Reader
@@ -123,6 +124,16 @@ def test_record_loses_nothing_another_subscriber_sees_and_closes_on_ctrl_c(tmp_p
         assert len(qos) == 1 and qos[0].reliability.name == 'RELIABLE' and qos[0].durability.name == 'VOLATILE'
         assert reader.message_count == 2 * count
     assert f'{out}: {2 * count} messages of 2 topics' in recorder.text()
+    # The fields `ros2 bag info` reads from a version 9 bag.
+    info = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
+    assert info['relative_file_paths'] == ['session_0.mcap'] and info['message_count'] == 2 * count
+    assert [f['path'] for f in info['files']] == ['session_0.mcap'] and info['files'][0]['message_count'] == 2 * count
+    topics = {t['topic_metadata']['name']: t for t in info['topics_with_message_count']}
+    meta = topics[names.bag_topic(names.JOINT_STATES)]
+    assert meta['message_count'] == count and meta['topic_metadata']['serialization_format'] == 'cdr'
+    assert meta['topic_metadata']['type_description_hash'].startswith('RIHS01_')
+    assert meta['topic_metadata']['offered_qos_profiles'][0]['reliability'] == 'reliable'
 
 
 def test_record_splits_by_size_and_stops_at_its_duration(tmp_path, probe):
