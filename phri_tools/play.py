@@ -2,7 +2,7 @@
 
 Messages go out as the serialized bytes the bag holds (nothing is deserialized on the
 way), at their log times scaled by `--rate`, on publishers with each topic's recorded QoS.
-`--clock` publishes `/clock` with the bag's time, before each message and at
+`--clock` publishes `/clock` with the bag's time, `CLOCK_LEAD` before each message and at
 `CLOCK_RATE` in between, so a node with `use_sim_time:=true` reads a recorded stamp
 against the time it was recorded: the checks on stamp age hold on replay as they did live.
 
@@ -30,6 +30,7 @@ from .record import message_class
 from .salvage import SalvageError, salvage
 
 CLOCK_RATE = 100.0          # Hz of /clock between messages
+CLOCK_LEAD = 0.001          # s by which a message's /clock precedes it
 DEFAULT_DEPTH = names.QOS_DEPTH   # where a bag records no history depth (`ros2 bag record` never does)
 PROGRESS_PERIOD = 0.2       # s between redraws of the progress line
 
@@ -284,15 +285,21 @@ def _play(bag: OpenedBag, selected: set, args) -> int:
             progress = ProgressLine(total, max(bag.duration_ns * 1e-9 - args.start, 0.0))
             t0 = time.monotonic()
             pending = first
+            clocked = None
             for topic, log_time, raw in _chain(pending, rows):
                 if log_time < begin:
                     continue
                 due = t0 + (log_time - begin) * 1e-9 / args.rate
-                if not _wait_until(due, stop, clock_pub and (lambda now: publish_clock(
-                        begin + int((now - t0) * args.rate * 1e9)))):
-                    break
-                if clock_pub:
+                if clock_pub and log_time != clocked:
+                    # The message's time goes out CLOCK_LEAD before the message itself: a
+                    # subscriber has it before the message, not racing it on another topic.
+                    if not _wait_until(due - CLOCK_LEAD, stop, lambda now: publish_clock(
+                            min(log_time, begin + int((now - t0) * args.rate * 1e9)))):
+                        break
                     publish_clock(log_time)
+                    clocked = log_time
+                if not _wait_until(due, stop, None):
+                    break
                 publishers[topic].publish(raw)
                 sent += 1
                 progress.update(sent, (log_time - begin) * 1e-9, loop)
