@@ -273,6 +273,7 @@ def _play(bag: OpenedBag, selected: set, args) -> int:
             clock_pub.publish(Clock(clock=ns_to_stamp(ns)))
 
         total = sum(bag.topics[t].count for t in selected)
+        acknowledged: set[str] = set()
         loop = 0
         started = time.monotonic()
         while not stop:
@@ -301,17 +302,34 @@ def _play(bag: OpenedBag, selected: set, args) -> int:
                 if not _wait_until(due, stop, None):
                     break
                 publishers[topic].publish(raw)
+                if topic not in acknowledged:
+                    t0 += _acknowledged(publishers[topic], args.wait)
+                    acknowledged.add(topic)
                 sent += 1
                 progress.update(sent, (log_time - begin) * 1e-9, loop)
             progress.close()
             if not args.loop:
                 break
+        # Every reliable subscriber has the last messages before the publishers go away.
+        for publisher in publishers.values():
+            _acknowledged(publisher, args.wait)
         print(f'{bag.path}: played {sent} messages on {len(selected)} topics in '
               f'{time.monotonic() - started:.1f} s (rate {args.rate:g})', flush=True)
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
     return 0
+
+
+def _acknowledged(publisher, timeout: float) -> float:
+    """Wait until every reliable subscriber has acknowledged what was published: after a
+    topic's first message, its side of the match is then done too, so nothing after is lost
+    to discovery; at the end, nothing is lost to the publisher going away. Returns the
+    seconds waited (by which the schedule moves on)."""
+    from rclpy.duration import Duration
+    start = time.monotonic()
+    publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
+    return time.monotonic() - start
 
 
 def _chain(first, rest):

@@ -233,13 +233,13 @@ def test_play_with_clock_makes_recorded_stamps_current_for_a_sim_time_node(tmp_p
         player = Phri('play', bag, '--clock', '--start', '0.5', '--wait', '20',
                       '--topics', names.bag_topic(names.GROUND_TRUTH_WRENCH))
         try:
-            assert tn.wait_until(lambda: len(ages) >= 75, timeout=30), player.text()
+            assert tn.wait_until(lambda: len(ages) >= 75, timeout=30), (len(ages), player.text())
         finally:
             assert player.finish(sig=None) == 0, player.text()
     # 2 s at 50 Hz from 0.5 s on: 75 wrenches, each judged against the bag's time as it was
     # recorded: not ahead of the clock, and younger than the controller's 0.1 s limit.
     assert len(ages) == 75
-    assert all(0.0 <= age < 0.1 for age in ages), ages
+    assert all(0.0 <= age < 0.1 for age in ages), [(k, age) for k, age in enumerate(ages) if not 0.0 <= age < 0.1]
 
 
 def test_play_of_a_truncated_real_bag_plays_up_to_its_last_complete_message(tmp_path, probe):
