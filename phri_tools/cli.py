@@ -61,14 +61,14 @@ def cmd_estimate(args) -> int:
 
 def evaluate_rows(bag, estimate, label: str, reference):
     """Metrics rows of one estimate and, where the bag has it, the baseline beside it, and the
-    reference (`reference.Reference`: any topic and frame) at the joint samples."""
+    reference (`reference.Reference`: any topic and frame) at the joint samples, and what was
+    done to it (a `ReferenceReport`)."""
     truth, done = reference_at_samples(bag.path, bag.stamps_ns, reference)
-    print(f'{bag.path}: {done.line()}')
     estimates = {label: estimate}
     baseline = bag.wrench_at_samples(names.bag_topic(names.BASELINE_WRENCH))
     if baseline is not None:
         estimates['baseline (authors)'] = baseline
-    return estimates, truth
+    return estimates, truth, done
 
 
 def _recorded_estimate(path, topic: str, description):
@@ -100,9 +100,9 @@ def cmd_evaluate(args) -> int:
             bag, estimate, label = result.bag, result.wrench, f'{args.method} (ours)'
             dropped = dict(result.dropped)
         counts = f'{int(np.isfinite(estimate).all(axis=1).sum())} estimated, dropped: {_drops(dropped)}'
-        estimates, truth = evaluate_rows(bag, estimate, label, reference)
+        estimates, truth, done = evaluate_rows(bag, estimate, label, reference)
         _check_paired(path, estimate, truth, dropped)
-        print(f'\n{path} ({len(bag.stamps_ns)} samples, {counts})')
+        print(f'\n{path} ({len(bag.stamps_ns)} samples, {counts})\n{done.line()}')
         width = max(26, *(len(name) + 2 for name in estimates))
         print(format_table([(name, wrench_metrics(e, truth)) for name, e in estimates.items()], width))
         print(INTENT_HEADING)
