@@ -5,6 +5,7 @@ force_estimator:
     diagnostics_period: 1.0
     frame_id: gripper_link
     gripper: taislab_4f_compliant
+    intent_threshold: 2.0
     method: analytical
     model_path: ''
     tare_window: 10

@@ -45,3 +45,37 @@ def intent_scores(estimate: np.ndarray, truth: np.ndarray, threshold: float = 2.
         if directed.any() else np.nan,
         magnitude_error_n=float(np.mean(np.abs(np.abs(est) - np.abs(true)))),
     )
+
+
+# ------------------------------------------------------------------ the live intent
+DIRECTIONS = ('+x', '+z', '-x', '-z')   # the four directions of Table 3, by 90° sector of θ
+INTENT_THRESHOLD = 2.0                  # N: a weaker force in the X-Z plane is no intent
+
+
+def intent_vector(wrench, threshold: float = INTENT_THRESHOLD) -> np.ndarray:
+    """The person's intended force [Fx, Fz] in the X-Z plane, (..., 2) [N], from wrenches
+    (..., 3) [Fx, Fz, Tz]: the estimate itself where its magnitude exceeds `threshold`, zero
+    where it does not (the person does not want to move). What the `intent` topic carries."""
+    force = np.asarray(wrench, dtype=float)[..., :2]
+    moving = np.hypot(force[..., 0], force[..., 1]) > threshold
+    return np.where(moving[..., None], force, 0.0)
+
+
+def read_intent(vector):
+    """Table 3's quantities of intent vectors (..., 2): (moving, direction, angle, magnitude):
+    moving bool; direction the index into DIRECTIONS (-1 when not moving); angle θ = atan2(Fz,
+    Fx) [rad]; magnitude ρ [N]."""
+    vector = np.asarray(vector, dtype=float)
+    magnitude = np.hypot(vector[..., 0], vector[..., 1])
+    moving = magnitude > 0
+    angle = np.arctan2(vector[..., 1], vector[..., 0])
+    direction = np.where(moving, np.round(angle / (np.pi / 2)).astype(int) % 4, -1)
+    return moving, direction, angle, magnitude
+
+
+def moving_accuracy(estimate, truth, threshold: float = INTENT_THRESHOLD) -> float:
+    """Fraction of samples whose 'wants to move' (|F| > threshold) the estimate gets right."""
+    est = np.hypot(*np.asarray(estimate, float)[:, :2].T) > threshold
+    true = np.hypot(*np.asarray(truth, float)[:, :2].T) > threshold
+    ok = np.isfinite(np.asarray(estimate, float)[:, :2]).all(1) & np.isfinite(np.asarray(truth, float)[:, :2]).all(1)
+    return float(np.mean(est[ok] == true[ok]))

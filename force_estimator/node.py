@@ -4,7 +4,7 @@ import sys
 import time
 from functools import partial
 
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -28,6 +28,7 @@ from msg_conventions.ros import (
 from .analytical import AnalyticalModel
 from .contact import ContactForces
 from .estimator import METHODS, EstimatorError, SampleRejected, WrenchEstimator, make_model
+from .intent import INTENT_THRESHOLD, intent_vector
 
 PARAMETERS = {
     'gripper': (names.DEFAULT_GRIPPER,
@@ -39,6 +40,8 @@ PARAMETERS = {
                     'the samples in contact that are the grasp of contact_forces (again after ~/tare)',
                     (1, 100_000)),
     'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
+    'intent_threshold': (INTENT_THRESHOLD, 'a force in the X-Z plane at most this strong is no intent '
+                         '(intent is zero)', (0.0, 100.0, 'N')),
 }
 
 
@@ -57,6 +60,8 @@ class ForceEstimatorNode(Node):
         self.actuator_layout = JointLayout(self.description.n_fingers, ('actuator',))
 
         self.publisher = self.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, contract_qos())
+        self.intent_publisher = self.create_publisher(Vector3Stamped, names.INTENT, contract_qos())
+        self.intent_threshold = float(param('intent_threshold'))
         self.contacts = None
         if self.description.finger_type == 'compliant':
             # The analytical pad forces, whatever the wrench method (grip control reads them).
@@ -112,6 +117,10 @@ class ForceEstimatorNode(Node):
             return
         self.publisher.publish(wrench_msg(msg.header.stamp, self.frame_id, fx, fz, tz))
         self.published += 1
+        intent = Vector3Stamped()
+        intent.header.stamp, intent.header.frame_id = msg.header.stamp, self.frame_id
+        intent.vector.x, intent.vector.z = map(float, intent_vector((fx, fz, tz), self.intent_threshold))
+        self.intent_publisher.publish(intent)
         if self.contacts is not None:
             contact = JointState(name=self.contact_names, effort=contact_effort(*self.contacts.step(sample)))
             contact.header.stamp, contact.header.frame_id = msg.header.stamp, self.frame_id

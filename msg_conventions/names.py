@@ -15,6 +15,7 @@ BASELINE_WRENCH = 'baseline/interaction_wrench'
 TWIST_CMD = 'twist_cmd'
 GRIP_CMD = 'grip_cmd'                  # grip controller -> driver: goal PWM duty per actuator joint
 CONTACT_FORCES = 'contact_forces'      # estimator: per-finger normal / tangential / squeeze [N]
+INTENT = 'intent'                      # estimator: the intended force in the X-Z plane, zero for none
 DIAGNOSTICS = '/diagnostics'
 
 # Per-finger joint roles, in the order the core's arrays use: [θa, θ1, θ2].
