@@ -38,7 +38,7 @@ STRICT = {'compliance_controller/safety.py', 'compliance_controller/law.py'}
 TARGET, STRICT_TARGET = 85.0, 90.0
 KILLED = {1, 3, 24, -24, 36, 152, 255}  # a failing test, or mutmut's timeout
 STATUS = {0: 'survived', 5: 'no test reaches it', 33: 'no test reaches it', None: 'not run'}
-CAP, STRICT_CAP = 40, 150     # mutants run per module (see report())
+CAP, STRICT_CAP = 30, 120     # mutants run per module (see report())
 
 
 def generate_mutants() -> dict[str, list[str]]:
@@ -63,10 +63,11 @@ def generate_mutants() -> dict[str, list[str]]:
 
 
 def sample(names: list[str], cap: int) -> list[str]:
-    """All of a module's mutants, or every k-th in source order when there are more than
-    `cap` (evenly over the module's functions; deterministic, so every run tests the same)."""
-    step = -(-len(names) // cap)
-    return names[::step]
+    """All of a module's mutants, or `cap` of them evenly spaced in source order when there
+    are more (so over all its functions; deterministic, so every run tests the same ones)."""
+    if len(names) <= cap:
+        return list(names)
+    return [names[(i * (len(names) - 1)) // (cap - 1)] for i in range(cap)]
 
 
 def run_mutmut(chosen: list[str]) -> float:
@@ -181,9 +182,9 @@ def report(rows: dict[str, ModuleScore], stale, elapsed: float, load: tuple[str,
              'reason: bench/mutation_equivalent.yaml.',
              '',
              f'Modules with more than {CAP} mutants ({STRICT_CAP} for the control law and the safety '
-             'supervisor) are scored on every k-th mutant in source order (k = mutants / cap, rounded '
-             'up), the same ones every run, to fit the run in 20 minutes on this machine; the last '
-             'column is then the 95 % interval of the whole module\'s kill rate.',
+             'supervisor) are scored on that many, evenly spaced in source order (the same ones every '
+             'run), to fit the run in 20 minutes on this machine; the last column is then the 95 % '
+             'interval of the whole module\'s kill rate.',
              '',
              f'Wall time: {elapsed / 60:.1f} min (mutmut on {os.cpu_count()} workers, after generating the '
              f'mutants); load average (1, 5, 15 min) at the start: {load[0]}, at the end: {load[1]} '
