@@ -57,3 +57,23 @@ def test_a_sample_with_a_non_finite_joint_the_model_reads_is_refused(grasps):
     assert valid.tolist() == [True, False, True, True, True]
     assert np.isnan(wrench[1]).all() and np.isfinite(wrench[valid]).all()
     assert estimator.estimated == 4        # the refused samples are not estimates
+
+
+def test_a_joint_on_its_physical_bound_is_estimated_and_one_beyond_is_refused_by_name(grasps):
+    estimator = WrenchEstimator(AnalyticalEstimate(FOUR))
+    low, high = FOUR.limits.joint_bounds()
+    for column, role in enumerate(('actuator', 'proximal', 'distal')):
+        for bound, beyond in ((low[column], -np.inf), (high[column], np.inf)):
+            edge = grasps[0].copy()
+            edge[2, column] = bound
+            estimator.estimate_one(edge)                          # on the bound: a measurement
+            _, valid = estimator.estimate_batch(edge[None])
+            assert valid.all()
+            edge[2, column] = np.nextafter(bound, beyond)
+            with pytest.raises(SampleRejected) as refused:
+                estimator.estimate_one(edge)
+            assert refused.value.cause == 'out_of_range'
+            assert str(refused.value) == (f'out_of_range: finger3_{role}_joint = {edge[2, column]:.4g} rad, '
+                                          f'outside its physical range [{low[column]:g}, {high[column]:g}]')
+            _, valid = estimator.estimate_batch(edge[None])
+            assert not valid.any()

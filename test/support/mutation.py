@@ -18,6 +18,7 @@ TESTS_FOR_MODULE = {
     'force_estimator.learned': ['test/estimator/test_learned_model.py'],
     'force_estimator.regressors': ['test/estimator/test_regressors.py', 'test/estimator/test_learned_model.py'],
     'gripper_driver.protocols': ['test/driver/test_driver_protocols.py'],
+    'gripper_driver.protocols.drops': ['test/driver/test_driver_drops.py', 'test/driver/test_driver_protocols.py'],
     'gripper_driver.link': ['test/driver/test_driver_link.py'],
     'gripper_driver.sim': [
         f'{SIM}test_ideal_simulation_is_recovered_by_the_analytical_model[push_x]',
@@ -26,7 +27,8 @@ TESTS_FOR_MODULE = {
         f'{SIM}test_equilibrium_and_five_bar_of_the_rigid_gripper[push_x]',
         f'{SIM}test_realism', f'{SIM}test_grip', f'{SIM}test_gripper_offset', f'{SIM}test_a_push',
         f'{SIM}test_bad_step'],
-    'compliance_controller': ['test/controller/test_controller_law.py', 'test/controller/test_controller_safety.py'],
+    'compliance_controller': ['test/controller/test_controller_law.py', 'test/controller/test_controller_deadband.py',
+                              'test/controller/test_controller_safety.py'],
     'phri_tools.metrics': ['test/tools/test_metrics.py'],
 }
 
