@@ -147,8 +147,9 @@ def score(results, chosen: set[str], equivalent) -> tuple[dict[str, ModuleScore]
                 continue
             row.counted += 1
             row.survivors.append((name, STATUS.get(code, f'exit {code}'), diff))
-    stale = [(name, 'killed or not run now, or its mutant changes another line')
-             for name in equivalent if name not in applied]
+    generated = {name for codes in results.values() for name in codes}
+    stale = [(name, 'no such mutant' if name not in generated else 'killed now, or its mutant changes another line')
+             for name in equivalent if name not in applied and (name in chosen or name not in generated)]
     return rows, stale
 
 
