@@ -17,7 +17,7 @@ TESTS_FOR_MODULE = {
     'force_estimator.features': ['test/estimator/test_features.py', 'test/estimator/test_learned_model.py'],
     'force_estimator.learned': ['test/estimator/test_learned_model.py'],
     'force_estimator.regressors': ['test/estimator/test_regressors.py', 'test/estimator/test_learned_model.py'],
-    'gripper_driver.protocols': ['test/driver/test_driver_protocols.py'],
+    'gripper_driver.protocols': ['test/driver/test_driver_protocol_wire.py', 'test/driver/test_driver_protocols.py'],
     'gripper_driver.protocols.drops': ['test/driver/test_driver_drops.py', 'test/driver/test_driver_protocols.py'],
     'gripper_driver.link': ['test/driver/test_driver_link_stamps.py', 'test/driver/test_driver_link.py'],
     'gripper_driver.sim': [
