@@ -20,6 +20,7 @@ TESTS_FOR_MODULE = {
     'gripper_driver.protocols': ['test/driver/test_driver_protocol_wire.py', 'test/driver/test_driver_protocols.py'],
     'gripper_driver.protocols.drops': ['test/driver/test_driver_drops.py', 'test/driver/test_driver_protocols.py'],
     'gripper_driver.link': ['test/driver/test_driver_link_stamps.py', 'test/driver/test_driver_link.py'],
+    'gripper_driver.sim.profiles': ['test/driver/test_sim_profiles.py'],
     'gripper_driver.sim.devices': ['test/driver/test_sim_devices.py', f'{SIM}test_realism'],
     'gripper_driver.sim': [
         f'{SIM}test_ideal_simulation_is_recovered_by_the_analytical_model[push_x]',
