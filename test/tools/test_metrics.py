@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from force_estimator.intent import KGF
-from phri_tools.metrics import AxisMetrics, axis_metrics, format_table, intent_line, wrench_metrics
+from phri_tools.metrics import AxisMetrics, axis_metrics, format_table, intent_line, paired_samples, wrench_metrics
 
 
 def test_axis_metrics_of_a_small_case_worked_by_hand():
@@ -83,3 +83,22 @@ def test_intent_line_reports_the_scores_in_percent_degrees_and_newtons():
     # 0, 180, 0 degrees; magnitude errors 1, 0, 1 N
     assert line.startswith('ours  binary  50.0 %   4-way  66.7 %   angle  60.0 deg')
     assert f'magnitude  0.67 N ({(2 / 3) / KGF:.2f} kgf)' in line and line.endswith('n=3')
+
+
+def test_paired_samples_counts_rows_finite_on_every_axis_of_both():
+    estimate = np.array([[1.0, 2, 3], [np.nan, 2, 3], [1, 2, 3], [1, 2, 3], [1, 2, 3]])
+    truth = np.array([[0.0, 0, 0], [0, 0, 0], [0, np.inf, 0], [0, 0, 0], [np.nan, np.nan, np.nan]])
+    assert paired_samples(estimate, truth) == 2                     # rows 0 and 3
+
+
+def test_integer_input_is_taken_as_the_numbers_it_holds():
+    # large integers: squared as floats, not wrapped round as int64 would
+    m = axis_metrics(np.array([4_000_000_000, 0]), np.array([0, 0]))
+    assert m.rmse == pytest.approx(4e9 / math.sqrt(2)) and m.mae == pytest.approx(2e9)
+    m = axis_metrics(np.array([0, 0]), np.array([4_000_000_000, 0]))
+    assert m.rmse == pytest.approx(4e9 / math.sqrt(2))
+
+
+def test_intent_line_aligns_its_label_in_26_columns_by_default():
+    truth = estimate = np.array([[5.0, 0.0, 0.0]] * 3)
+    assert intent_line('x', estimate, truth).startswith('x' + ' ' * 25 + 'binary')
