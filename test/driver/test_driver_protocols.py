@@ -87,6 +87,11 @@ def test_v8_fault_is_dropped_and_counted_and_neighbours_survive(cause):
     decoded = parser.feed(before + V8_FAULTS[cause] + after)
     assert [flat(d) for d in decoded] == [v8_expected(before), v8_expected(after)]
     assert parser.dropped.get(cause) == 1
+    # the reason names the cause and shows the line (diagnostics' last_error)
+    reason = parser.drops.last_error
+    assert reason.startswith(f'{cause}: ')
+    shown = repr(V8_FAULTS[cause][:24])[:-1]
+    assert shown in reason or (cause == 'overlong_line' and 'bytes' in reason), reason
 
 
 def test_v8_truncated_line_merged_with_the_next_is_dropped(bag_lines):
