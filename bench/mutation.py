@@ -84,6 +84,14 @@ def run_mutmut(chosen: list[str]) -> float:
     return elapsed
 
 
+def source_revision() -> str:
+    """The commit the mutants were made from (and whether the tree differed from it)."""
+    head = subprocess.run(['git', 'log', '-1', '--format=%h %s'], cwd=REPO, capture_output=True, text=True)
+    dirty = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no'], cwd=REPO,
+                           capture_output=True, text=True).stdout.strip()
+    return head.stdout.strip()[:90] + (' (with uncommitted changes)' if dirty else '')
+
+
 def load_results() -> dict[str, dict[str, int | None]]:
     """{module path: {mutant name: mutmut exit code}} from the run's .meta files."""
     results = {}
@@ -177,7 +185,10 @@ def _interval(killed: int, n: int) -> str:
 
 
 def report(rows: dict[str, ModuleScore], stale, elapsed: float, load: tuple[str, str]) -> list[str]:
-    lines = [f'mutmut {version("mutmut")}, configured in setup.cfg [mutmut] (modules, operators, tests); '
+    source = MUTANTS / 'source.txt'
+    lines = [f'Mutants made from: {source.read_text().strip()}' if source.exists() else 'Mutants made from: unknown',
+             '',
+             f'mutmut {version("mutmut")}, configured in setup.cfg [mutmut] (modules, operators, tests); '
              'the tests each module\'s mutants meet: test/support/mutation.py. A mutant is killed when '
              'a test fails or it times out. Equivalent mutants are excluded one by one, each with its '
              'reason: bench/mutation_equivalent.yaml.',
@@ -187,8 +198,8 @@ def report(rows: dict[str, ModuleScore], stale, elapsed: float, load: tuple[str,
              'run), to fit the run in 20 minutes on this machine; the last column is then the 95 % '
              'interval of the whole module\'s kill rate.',
              '',
-             f'Wall time: {elapsed / 60:.1f} min (mutmut on {os.cpu_count()} workers, after generating the '
-             f'mutants); load average (1, 5, 15 min) at the start: {load[0]}, at the end: {load[1]} '
+             f'Wall time: {elapsed / 60:.1f} min (generating the mutants and mutmut on {os.cpu_count()} '
+             f'workers); load average (1, 5, 15 min) at the start: {load[0]}, at the end: {load[1]} '
              '(the machine is shared with other work).',
              '',
              '| module | mutants | run | killed | % | target | excluded as equivalent | 95 % interval |',
@@ -223,13 +234,19 @@ def main(argv=None):
     start = time.monotonic()
     if args.report:
         chosen = json.loads((MUTANTS / 'chosen.json').read_text())
+        run = json.loads((MUTANTS / 'run.json').read_text())
+        elapsed, before, after = run['elapsed'], run['load_before'], run['load_after']
     else:
+        revision = source_revision()
         generated = generate_mutants()
+        (MUTANTS / 'source.txt').write_text(revision + '\n')
         chosen = [name for module, names in generated.items() for name in sample(names, cap_of(module))]
         run_mutmut(chosen)
-    elapsed = time.monotonic() - start
+        elapsed, after = time.monotonic() - start, _load()
+        (MUTANTS / 'run.json').write_text(json.dumps({'elapsed': elapsed, 'load_before': before,
+                                                      'load_after': after}))
     rows, stale = score(load_results(), set(chosen), load_equivalent())
-    write_results('mutation', 'Mutation testing of the ROS-free cores', report(rows, stale, elapsed, (before, _load())))
+    write_results('mutation', 'Mutation testing of the ROS-free cores', report(rows, stale, elapsed, (before, after)))
     killed = sum(row.killed for row in rows.values())
     counted = sum(row.counted for row in rows.values())
     below = [module for module, row in rows.items() if row.percent < target_of(module)]
