@@ -72,7 +72,7 @@ def test_pull_free_is_one_growing_pull_out_of_the_grasp():
     (pulse,) = profile.pulses
     fz = profile.sample(T)[:, 1]
     peak = fz.max()
-    assert 5.0 - 0.1 <= peak <= 8.0 + 0.1 and abs(pulse.wrench[0]) <= 2.0
+    assert 15.0 - 0.1 <= peak <= 25.0 + 0.1 and abs(pulse.wrench[0]) <= 5.0     # 15-25 N, sideways ±5 N
     rising = (T > 1.0) & (T < pulse.start + pulse.length / 2 - 0.1)
     assert np.all(np.diff(fz[rising]) > -0.01)                         # grows, up to the tremor
 
