@@ -31,6 +31,7 @@ TESTS_FOR_MODULE = {
         f'{SIM}test_bad_step'],
     'compliance_controller': ['test/controller/test_controller_law.py', 'test/controller/test_controller_deadband.py',
                               'test/controller/test_controller_safety.py'],
+    'grip_controller.regulator': ['test/controller/test_grip_regulator.py'],
     'phri_tools.metrics': ['test/tools/test_metrics.py'],
 }
 
