@@ -37,6 +37,7 @@ setup(
         'console_scripts': [
             'force_estimator = force_estimator.node:main',
             'gripper_driver = gripper_driver.node:main',
+            'gripper_pipeline = phri_tools.pipeline:main',
             'phri = phri_tools.cli:main',
             'compliance_controller = compliance_controller.node:main',
             'grip_controller = grip_controller.node:main',

@@ -201,9 +201,12 @@ class ComplianceControllerNode(Node):
         return level, message, self.get_parameter('gripper').value, values
 
 
+# A configuration the node cannot run with: one fatal line, exit code 1 (also in gripper_pipeline).
+STARTUP_ERRORS = (ParameterError, InvalidParameterValueException)
+
+
 def main(args=None) -> int:
-    return run_node(ComplianceControllerNode, args, (ParameterError, InvalidParameterValueException),
-                    'compliance_controller')
+    return run_node(ComplianceControllerNode, args, STARTUP_ERRORS, 'compliance_controller')
 
 
 if __name__ == '__main__':

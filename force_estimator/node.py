@@ -167,8 +167,12 @@ class ForceEstimatorNode(Node):
         return level, message, self.description.name, values
 
 
+# A configuration the node cannot run with: one fatal line, exit code 1 (also in gripper_pipeline).
+STARTUP_ERRORS = (DescriptionError, EstimatorError)
+
+
 def main(args=None) -> int:
-    return run_node(ForceEstimatorNode, args, (DescriptionError, EstimatorError), 'force_estimator')
+    return run_node(ForceEstimatorNode, args, STARTUP_ERRORS, 'force_estimator')
 
 
 if __name__ == '__main__':

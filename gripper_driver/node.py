@@ -349,8 +349,12 @@ class GripperDriverNode(LifecycleNode):
         super().destroy_node()
 
 
+# A configuration the node cannot run with: one fatal line, exit code 1 (also in gripper_pipeline).
+STARTUP_ERRORS = (DescriptionError, BackendError)
+
+
 def main(args=None) -> int:
-    return run_node(GripperDriverNode, args, (DescriptionError, BackendError), 'gripper_driver')
+    return run_node(GripperDriverNode, args, STARTUP_ERRORS, 'gripper_driver')
 
 
 if __name__ == '__main__':

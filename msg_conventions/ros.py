@@ -210,30 +210,54 @@ def run_node(make_node, args=None, startup_errors=(), logger_name='phri_gripper'
     Returns 0 after Ctrl-C, SIGTERM or an external shutdown; 1 when `make_node` raises one
     of `startup_errors`, a ParameterError or one of rclpy's parameter exceptions (a
     configuration the node cannot run with: one fatal log line, never a traceback).
+    """
+    return run_nodes((make_node,), args, startup_errors, logger_name)
 
-    Ctrl-C and SIGTERM are Python's: they raise KeyboardInterrupt in the main thread, which
-    spins in short slices so it notices within 0.1 s. rclpy's own C-level handler is not
+
+def run_nodes(factories, args=None, startup_errors=(), logger_name='phri_gripper',
+              connect=None) -> int:
+    """`run_node` for several nodes in one process: built in order, spun by one executor,
+    destroyed in reverse order. `connect(nodes)`, if given, runs after the nodes are built
+    and before they are spun (the pipeline's in-process handoff).
+
+    The executor is rclpy's events executor: it waits on the middleware's events instead of
+    rebuilding a wait set of every entity per callback, which is where a SingleThreadedExecutor
+    spends most of a sample's time (bench.chain measures both).
+
+    Ctrl-C and SIGTERM are Python's: their handler only sets a flag, which the main thread,
+    spinning in slices of at most 0.1 s, reads between slices. An exception raised from the
+    handler could surface inside a callback the executor's C++ is running, and a Ctrl-C
+    seen there once left a node that never ended. rclpy's own C-level handler is not
     installed: it shuts the context down from another thread, which races with the cleanup
     (seen here as a rare segfault in the executor's shutdown).
     """
     import signal
+    import threading
 
     import rclpy
     from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
+    stopping = threading.Event()
 
-    signal.signal(signal.SIGTERM, interrupt)
+    def interrupt(signum, frame):
+        stopping.set()
+
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    executor = SingleThreadedExecutor()
-    node = None
+    executor = EventsExecutor()
+    nodes = []
     try:
-        node = make_node()
-        executor.add_node(node)
-        while rclpy.ok():
+        for make_node in factories:
+            if not stopping.is_set():
+                nodes.append(make_node())
+        if connect is not None and not stopping.is_set():
+            connect(nodes)
+        for node in nodes:
+            executor.add_node(node)
+        while rclpy.ok() and not stopping.is_set():
             executor.spin_once(timeout_sec=0.1)
     except (*tuple(startup_errors), ParameterError, ParameterException) as exc:
         rclpy.logging.get_logger(logger_name).fatal(f'cannot start: {exc}')
@@ -242,7 +266,9 @@ def run_node(make_node, args=None, startup_errors=(), logger_name='phri_gripper'
         pass
     finally:
         executor.shutdown()
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return 0

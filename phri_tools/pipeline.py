@@ -1,0 +1,93 @@
+"""gripper_pipeline: gripper_driver, force_estimator and compliance_controller in one process.
+
+    ros2 run phri_gripper gripper_pipeline --ros-args -r __ns:=/gripper -p port:=/dev/ttyACM0
+
+The three nodes are the nodes of the three executables, built by their own classes, so the
+names, parameters (`-p` applies to every node that declares the name; a params file's
+per-node sections work as before), services, topics and /diagnostics are theirs. Every
+topic is still published on DDS for whoever else listens (joint_states, the actuator
+topics, interaction_wrench, twist_cmd).
+
+What is different is how a sample travels inside the process: a subscription of one node to
+a topic another node of the pipeline publishes is replaced by a direct call. The driver's
+reader thread parses a sample, and in the same thread the estimator's callback runs on the
+message, then the controller's callback on the wrench, before each message goes out on DDS;
+no serialisation, no middleware hop, no executor wake-up between them. The callbacks are the
+nodes' own subscription callbacks, so each message is handled exactly as it would be from
+DDS: one twist per wrench, one wrench per valid sample, none skipped or merged.
+
+Consequences: a joint_states published by another process is not seen by this estimator
+(one gripper, one driver: running a second driver on the same topics is a configuration
+error in either deployment), and the nodes' timers and services, which the executor runs in
+the main thread, take one lock with the handoff, so a callback never runs concurrently with
+another of the pipeline's (as in the one-threaded executor of a node process).
+"""
+import functools
+import sys
+import threading
+
+from msg_conventions.ros import run_nodes
+
+
+def _locked(callback, lock):
+    # wraps: rclpy reads the callback's signature (a timer callback may take TimerInfo)
+    @functools.wraps(callback)
+    def call(*args):
+        with lock:
+            return callback(*args)
+    return call
+
+
+def connect_in_process(nodes) -> dict[str, int]:
+    """Replace subscriptions to topics that one of `nodes` publishes by direct calls from
+    that publisher, and serialise every callback of the nodes with one lock.
+
+    Returns {topic: number of subscriptions handed off}.
+    """
+    lock = threading.RLock()
+    publishers = {}
+    for node in nodes:
+        for publisher in node.publishers:
+            publishers.setdefault(publisher.topic_name, []).append(publisher)
+    handoffs: dict = {}
+    for node in nodes:
+        for subscription in list(node.subscriptions):
+            sources = publishers.get(subscription.topic_name, [])
+            if len(sources) != 1:
+                continue          # published outside the pipeline, or ambiguous: stays on DDS
+            handoffs.setdefault(sources[0], []).append(_locked(subscription.callback, lock))
+            node.destroy_subscription(subscription)
+        for entity in (*node.timers, *node.services, *node.subscriptions):
+            entity.callback = _locked(entity.callback, lock)
+    for publisher, callbacks in handoffs.items():
+        publisher.publish = _handing_off(publisher.publish, tuple(callbacks))
+    return {publisher.topic_name: len(callbacks) for publisher, callbacks in handoffs.items()}
+
+
+def _handing_off(publish, callbacks):
+    def publish_and_hand_off(msg):
+        try:
+            for callback in callbacks:     # first: the twist's latency is the chain's
+                callback(msg)
+        finally:
+            publish(msg)
+    return publish_and_hand_off
+
+
+def main(args=None) -> int:
+    from compliance_controller.node import STARTUP_ERRORS as CONTROLLER_ERRORS
+    from compliance_controller.node import ComplianceControllerNode
+    from force_estimator.node import STARTUP_ERRORS as ESTIMATOR_ERRORS
+    from force_estimator.node import ForceEstimatorNode
+    from gripper_driver.node import STARTUP_ERRORS as DRIVER_ERRORS
+    from gripper_driver.node import GripperDriverNode
+
+    # consumers first, the driver last: destroyed in reverse, the driver stops (and relaxes
+    # the servos) before the nodes its samples are handed to go away
+    return run_nodes((ComplianceControllerNode, ForceEstimatorNode, GripperDriverNode), args,
+                     DRIVER_ERRORS + ESTIMATOR_ERRORS + CONTROLLER_ERRORS, 'gripper_pipeline',
+                     connect=connect_in_process)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""gripper_pipeline: the three nodes in one process, seen from outside as the three processes
+are: the same node names and services, every topic published, one wrench and one twist per
+sample with its stamp, the estimate the estimator's core gives, and a clean Ctrl-C that
+relaxes the servos. The V8 emulator plays a real recording on a pseudo-terminal."""
+import numpy as np
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+from force_estimator.estimator import WrenchEstimator, make_model
+from gripper_model.description import load_description
+from msg_conventions import names
+from msg_conventions.joints import JointLayout
+from msg_conventions.ros import contract_qos, stamp_to_ns
+from phri_tools.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
+from test.support import rosutil
+from test.support.rosutil import NodeProcess
+
+PIPELINE = 'phri_tools.pipeline'
+NODES = ('gripper_driver', 'force_estimator', 'compliance_controller')
+
+
+class Probe(rosutil.TestNode):
+    def __init__(self):
+        super().__init__()
+        qos = contract_qos()
+        qos.depth = 1000            # the test reads every message; the nodes publish with the contract's
+        self.joint_states, self.wrenches, self.twists = [], [], []
+        self.subscriptions = [
+            self.node.create_subscription(JointState, names.JOINT_STATES, self.joint_states.append, qos),
+            self.node.create_subscription(WrenchStamped, names.INTERACTION_WRENCH, self.wrenches.append, qos),
+            self.node.create_subscription(TwistStamped, names.TWIST_CMD, self.twists.append, qos)]
+
+    def call(self, srv_type, name, request):
+        client = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=15), f'{name} did not come up'
+        future = client.call_async(request)
+        assert self.wait_until(future.done, 10), f'{name} did not answer'
+        return future.result()
+
+
+def by_stamp(messages):
+    return {stamp_to_ns(m.header.stamp): m for m in messages}
+
+
+def test_pipeline_is_the_three_nodes_with_every_topic_and_one_twist_per_sample(tmp_path):
+    path = tmp_path / 'ttyV8'
+    port = PtyPort(path)
+    emulator = V8Emulator(port, v8_degrees_from_bag('bags/real/interT1')[500:], rate=100).start()
+    try:
+        with Probe() as probe, NodeProcess(PIPELINE, {'protocol': 'taislab_v8', 'port': str(path),
+                                                      'method': 'analytical'}) as pipeline:
+            assert probe.wait_matched(*probe.subscriptions), pipeline.text()
+            running = lambda: {n for n, ns in probe.node.get_node_names_and_namespaces() if ns == '/gripper'}  # noqa: E731
+            assert probe.wait_until(lambda: set(NODES) <= running()), running()
+            assert probe.call(SetBool, 'compliance_controller/enable', SetBool.Request(data=True)).success
+            assert probe.call(SetBool, 'gripper_driver/grip', SetBool.Request(data=True)).success
+            assert probe.call(Trigger, 'force_estimator/tare', Trigger.Request()).success
+            tared = len(probe.joint_states)
+            assert probe.wait_until(lambda: len(probe.twists) >= tared + 250, 20), pipeline.text()
+            assert pipeline.stop() == 0, pipeline.text()
+        assert probe.wait_until(lambda: emulator.commands[-1:] == [b'0,0,0,0\n'], 2), \
+            f'the servos were not relaxed at Ctrl-C: {emulator.commands[-3:]}'
+    finally:
+        emulator.stop()
+        port.close()
+
+    joint_states, wrenches, twists = by_stamp(probe.joint_states), by_stamp(probe.wrenches), by_stamp(probe.twists)
+    # a window after the tare where the probe heard all three topics: there each sample gave
+    # exactly one of each
+    window = sorted(joint_states)[tared + 10:-20]
+    assert len(window) > 150
+    assert all(s in wrenches and s in twists for s in window), 'a sample gave no wrench or no twist'
+    inside = lambda stamps: [s for s in stamps if window[0] <= s <= window[-1]]  # noqa: E731
+    assert len(inside(wrenches)) == len(inside(twists)) == len(window), 'a sample gave two'
+    assert len(probe.twists) == len(twists) and len(probe.wrenches) == len(wrenches)
+
+    # the estimate is the estimator core's for that sample (after the tare, the same offset)
+    description = load_description('taislab_4f_compliant')
+    core = WrenchEstimator(make_model(description, 'analytical'))
+    layout = JointLayout(description.n_fingers, core.joint_roles)
+    published = np.array([[m.wrench.force.x, m.wrench.force.z, m.wrench.torque.z]
+                          for m in (wrenches[s] for s in window)])
+    expected = np.array([core.estimate_one(layout.positions(m.name, m.position))
+                         for m in (joint_states[s] for s in window)])
+    offset = expected[0] - published[0]
+    np.testing.assert_allclose(published, expected - offset, atol=1e-9)
