@@ -40,38 +40,57 @@ def _locked(callback, lock):
 
 def connect_in_process(nodes) -> dict[str, int]:
     """Replace subscriptions to topics that one of `nodes` publishes by direct calls from
-    that publisher, and serialise every callback of the nodes with one lock.
+    that publisher, and serialise the nodes' callbacks with one lock.
 
-    Returns {topic: number of subscriptions handed off}.
+    A lifecycle node creates its publishers again at each configure: every publisher a node
+    creates later hands off too, and an inactive lifecycle publisher hands nothing off, as it
+    publishes nothing. Returns {topic: number of subscriptions handed off}.
     """
     lock = threading.RLock()
-    publishers = {}
+    producers: dict[str, int] = {}
     for node in nodes:
         for publisher in node.publishers:
-            publishers.setdefault(publisher.topic_name, []).append(publisher)
-    handoffs: dict = {}
+            producers[publisher.topic_name] = producers.get(publisher.topic_name, 0) + 1
+    consumers: dict[str, list] = {}
     for node in nodes:
         for subscription in list(node.subscriptions):
-            sources = publishers.get(subscription.topic_name, [])
-            if len(sources) != 1:
+            if producers.get(subscription.topic_name) != 1:
                 continue          # published outside the pipeline, or ambiguous: stays on DDS
-            handoffs.setdefault(sources[0], []).append(_locked(subscription.callback, lock))
+            consumers.setdefault(subscription.topic_name, []).append(_locked(subscription.callback, lock))
             node.destroy_subscription(subscription)
         for entity in (*node.timers, *node.services, *node.subscriptions):
             entity.callback = _locked(entity.callback, lock)
-    for publisher, callbacks in handoffs.items():
-        publisher.publish = _handing_off(publisher.publish, tuple(callbacks))
-    return {publisher.topic_name: len(callbacks) for publisher, callbacks in handoffs.items()}
+    for node in nodes:
+        for publisher in node.publishers:
+            _hand_off(publisher, consumers)
+        for name in ('create_publisher', 'create_lifecycle_publisher'):
+            if hasattr(node, name):
+                setattr(node, name, _creating_handing_off(getattr(node, name), consumers))
+    return {topic: len(callbacks) for topic, callbacks in consumers.items()}
 
 
-def _handing_off(publish, callbacks):
+def _creating_handing_off(create, consumers):
+    @functools.wraps(create)
+    def create_handing_off(*args, **kwargs):
+        return _hand_off(create(*args, **kwargs), consumers)
+    return create_handing_off
+
+
+def _hand_off(publisher, consumers):
+    callbacks = tuple(consumers.get(publisher.topic_name, ()))
+    if not callbacks:
+        return publisher
+    publish = publisher.publish
+
     def publish_and_hand_off(msg):
         try:
-            for callback in callbacks:     # first: the twist's latency is the chain's
-                callback(msg)
+            if getattr(publisher, 'is_activated', True):
+                for callback in callbacks:     # first: the twist's latency is the chain's
+                    callback(msg)
         finally:
             publish(msg)
-    return publish_and_hand_off
+    publisher.publish = publish_and_hand_off
+    return publisher
 
 
 def main(args=None) -> int:

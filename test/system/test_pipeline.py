@@ -4,6 +4,8 @@ sample with its stamp, the estimate the estimator's core gives, and a clean Ctrl
 relaxes the servos. The V8 emulator plays a real recording on a pseudo-terminal."""
 import numpy as np
 from geometry_msgs.msg import TwistStamped, WrenchStamped
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
@@ -85,3 +87,37 @@ def test_pipeline_is_the_three_nodes_with_every_topic_and_one_twist_per_sample(t
                          for m in (joint_states[s] for s in window)])
     offset = expected[0] - published[0]
     np.testing.assert_allclose(published, expected - offset, atol=1e-9)
+
+
+def test_pipeline_follows_the_drivers_lifecycle(tmp_path):
+    """Deactivated, the driver hands the estimator nothing (it publishes nothing); after a
+    cleanup and a new configure (new publishers) the samples reach the controller again."""
+    path = tmp_path / 'ttyV8'
+    port = PtyPort(path)
+    emulator = V8Emulator(port, v8_degrees_from_bag('bags/real/interT1')[500:], rate=100).start()
+    try:
+        with Probe() as probe, NodeProcess(PIPELINE, {'protocol': 'taislab_v8', 'port': str(path)}) as pipeline:
+            assert probe.wait_matched(*probe.subscriptions), pipeline.text()
+
+            def transition(transition_id):
+                request = ChangeState.Request(transition=Transition(id=transition_id))
+                assert probe.call(ChangeState, 'gripper_driver/change_state', request).success
+
+            assert probe.wait_until(lambda: len(probe.twists) >= 20, 20), pipeline.text()
+            transition(Transition.TRANSITION_DEACTIVATE)
+            probe.wait_until(lambda: False, 0.3)          # what was in flight arrives
+            quiet = len(probe.joint_states), len(probe.wrenches)
+            probe.wait_until(lambda: False, 0.5)
+            assert (len(probe.joint_states), len(probe.wrenches)) == quiet, 'inactive, yet samples went on'
+            for step in (Transition.TRANSITION_CLEANUP, Transition.TRANSITION_CONFIGURE,
+                         Transition.TRANSITION_ACTIVATE):
+                transition(step)
+            count = len(probe.wrenches)
+            assert probe.wait_until(lambda: len(probe.wrenches) >= count + 50, 20), pipeline.text()
+            assert probe.wait_until(lambda: stamp_to_ns(probe.twists[-1].header.stamp)
+                                    == stamp_to_ns(probe.wrenches[-1].header.stamp), 5)
+            assert pipeline.stop() == 0, pipeline.text()
+    finally:
+        emulator.stop()
+        port.close()
+    assert 'Traceback' not in pipeline.text(), pipeline.text()
