@@ -1,4 +1,5 @@
-"""`phri demo`: a real recording through the force_estimator node over real DDS.
+"""`phri demo --bag BAG`: a real recording through the force_estimator node over real DDS
+(`phri demo` without a bag is the live closed loop: `live_demo`).
 
 Starts the node in its own process, replays the bag's joint_states at `--speed` times the
 recorded pace, collects every interaction_wrench, then prints the metrics of the node's
