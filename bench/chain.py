@@ -1,0 +1,337 @@
+"""The whole chain, end to end: a line written on a pseudo-terminal -> the twist it gives,
+received by a plain rclpy subscriber in another process, in both deployments.
+
+    .venv/bin/python -m bench.chain [--seconds 10] [--rates 100,500] [--deployments three,one]
+
+Deployments: `three` runs gripper_driver, force_estimator (analytical) and
+compliance_controller as three processes (a robot PC's bringup); `one` runs
+`gripper_pipeline` (the same three nodes in one process). The controller is enabled through
+its ~/enable service before the lines start. The writer is a process of its own: real joint
+angles (the recording interT1, looped) as taislab_v8 lines at the rate, each written at its
+scheduled time, which it records (CLOCK_REALTIME, the clock of the stamps) just before the
+write. This process subscribes twist_cmd (RELIABLE, KEEP_LAST 1000) with an rclpy
+SingleThreadedExecutor spinning in a thread, and records each twist's arrival. Which line a
+twist comes from: `phri_tools.latency`. A warm-up second of lines first (discovery, the
+driver's first partial line) is not counted.
+
+CPU: utime + stime of the node processes (/proc/PID/stat) over the writing window, per line
+and as a share of one core.
+
+Per-stage breakdown: the same run once more with every node process under
+`bench.chain_trace`, which takes CLOCK_REALTIME stamps in the driver's read, around each
+publish and at each subscription callback's entry, keyed by the sample's stamp. Those hooks
+cost a few µs each, so a breakdown run's total is a little above the plain run's.
+
+Baseline: the three processes once more, each spinning a SingleThreadedExecutor with
+spin_once(timeout_sec=0.1), as the nodes did before the events executor.
+
+Writes bench/results/chain.md.
+"""
+import argparse
+import json
+import os
+import platform
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from phri_tools.latency import match_lines, wire_ns
+
+from .common import RESULTS, machine
+
+REPO = Path(__file__).resolve().parent.parent
+BAUD = 500000                  # taislab_v8's
+NODE_MODULES = ('gripper_driver.node', 'force_estimator.node', 'compliance_controller.node')
+PIPELINE_MODULE = 'phri_tools.pipeline'
+WARMUP_S = 1.0
+LABELS = {'three': 'three processes', 'one': 'one process (gripper_pipeline)',
+          'baseline': 'three processes, SingleThreadedExecutor spin_once (before)'}
+EVENTS = {
+    'write': 'line written', 'read': 'driver read returned',
+    'js_pub0': 'joint_states publish called', 'js_pub1': 'joint_states publish returned',
+    'est_cb': 'estimator callback entered', 'w_pub0': 'interaction_wrench publish called',
+    'w_pub1': 'interaction_wrench publish returned', 'ctl_cb': 'controller callback entered',
+    't_pub0': 'twist_cmd publish called', 't_pub1': 'twist_cmd publish returned',
+    'probe': 'twist received by the subscriber'}
+
+
+# -- the writer (a process of its own) --------------------------------------------------------
+
+def lines_for(count: int) -> list[bytes]:
+    from phri_tools.emulators import v8_degrees_from_bag, v8_line
+    rows = v8_degrees_from_bag(REPO / 'bags' / 'real' / 'interT1')
+    return [v8_line(rows[i % len(rows)]) for i in range(count)]
+
+
+def writer(master_fd: int, rate: float, count: int, out: str):
+    """Line i at start + i / rate; its CLOCK_REALTIME just before the write saved to `out`."""
+    lines = lines_for(count)
+    sent = np.zeros(count, dtype=np.int64)
+    period = 1e9 / rate
+    start = time.monotonic_ns() + 20_000_000
+    for i, line in enumerate(lines):
+        deadline = start + int(i * period)
+        while (delay := deadline - time.monotonic_ns()) > 0:
+            time.sleep(delay / 1e9 if delay > 300_000 else 0)
+        sent[i] = time.time_ns()
+        os.write(master_fd, line)
+    np.save(out, sent)
+
+
+def run_writer(master_fd: int, rate: float, count: int, out: Path):
+    subprocess.run([sys.executable, '-m', 'bench.chain', '--writer', str(master_fd), '--rate', str(rate),
+                    '--count', str(count), '--out', str(out)], pass_fds=[master_fd], cwd=REPO, check=True)
+    return np.load(out)
+
+
+# -- the deployments --------------------------------------------------------------------------
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def node_commands(deployment: str, port: str, traced: Path | None) -> list[list[str]]:
+    driver = ['-p', 'protocol:=taislab_v8', '-p', f'port:={port}']
+    estimator = ['-p', 'method:=analytical']
+
+    def command(module, extra):
+        if traced or deployment == 'baseline':
+            prefix = [sys.executable, '-m', 'bench.chain_trace', str(traced / module) if traced else '',
+                      'single' if deployment == 'baseline' else 'events', module]
+        else:
+            prefix = [sys.executable, '-m', module]
+        return prefix + ['--ros-args', '-r', '__ns:=/gripper', '--log-level', 'warn', *extra]
+    if deployment == 'one':
+        return [command(PIPELINE_MODULE, driver + estimator)]
+    return [command(m, extra) for m, extra in zip(NODE_MODULES, (driver, estimator, []))]
+
+
+class Chain:
+    """The node processes of one deployment, and the subscriber here."""
+
+    def __init__(self, deployment: str, port: str, traced: Path | None = None):
+        import rclpy
+        from geometry_msgs.msg import TwistStamped
+        from rclpy.executors import SingleThreadedExecutor
+
+        from msg_conventions.ros import contract_qos
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
+        self.procs = [subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL)
+                      for cmd in node_commands(deployment, port, traced)]
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('chain_bench', namespace='/gripper', context=self.context)
+        self.arrivals: list[tuple[int, int]] = []      # (arrival ns, stamp ns)
+        qos = contract_qos()
+        qos.depth = 1000
+        self.node.create_subscription(TwistStamped, 'twist_cmd', self.on_twist, qos)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.spinner = threading.Thread(target=self._spin, daemon=True)
+        self.spinner.start()
+
+    def _spin(self):
+        try:
+            self.executor.spin()
+        except Exception:     # the context shut down under it at close()
+            pass
+
+    def on_twist(self, msg):
+        now = time.time_ns()
+        self.arrivals.append((now, msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec))
+
+    def enable(self, timeout: float = 30.0):
+        from std_srvs.srv import SetBool
+        client = self.node.create_client(SetBool, 'compliance_controller/enable')
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise RuntimeError('compliance_controller/enable did not come up')
+        future = client.call_async(SetBool.Request(data=True))
+        deadline = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if not (future.done() and future.result().success):
+            raise RuntimeError('could not enable the controller')
+
+    def cpu(self) -> list[float]:
+        return [cpu_seconds(p.pid) for p in self.procs]
+
+    def close(self) -> list[int]:
+        import rclpy
+        for proc in self.procs:
+            proc.send_signal(signal.SIGINT)
+        codes = []
+        for proc in self.procs:
+            try:
+                codes.append(proc.wait(15))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                codes.append(proc.wait())
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self.spinner.join(timeout=5)
+        return codes
+
+
+def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = None) -> dict:
+    from phri_tools.emulators import PtyPort
+    count = int(rate * seconds)
+    with tempfile.TemporaryDirectory() as tmp:
+        port = PtyPort(Path(tmp) / 'ttyChain')
+        os.set_blocking(port.master, True)
+        chain = Chain(deployment, str(port.path), traced)
+        try:
+            chain.enable()
+            deadline = time.monotonic() + 30
+            while not chain.arrivals and time.monotonic() < deadline:
+                run_writer(port.master, rate, int(rate * WARMUP_S), Path(tmp) / 'warmup.npy')
+            if not chain.arrivals:
+                raise RuntimeError(f'{deployment}: no twist came during the warm-up')
+            time.sleep(0.3)
+            chain.arrivals.clear()
+            cpu0, wall0 = chain.cpu(), time.monotonic()
+            sent = run_writer(port.master, rate, count, Path(tmp) / 'sent.npy')
+            wall1 = time.monotonic()
+            end = time.monotonic() + 2.0
+            while time.monotonic() < end and (not chain.arrivals or
+                                              chain.arrivals[-1][1] < sent[-1] - 50_000_000):
+                time.sleep(0.05)
+            time.sleep(0.2)
+            cpu1 = chain.cpu()
+            arrivals = np.array(sorted(chain.arrivals, key=lambda a: a[1]), dtype=np.int64).reshape(-1, 2)
+        finally:
+            codes = chain.close()
+            port.close()
+    wire = wire_ns([len(line) for line in lines_for(count)], BAUD)
+    # the one explicit stop of a stale input is stamped when sent, well after the last sample
+    arrivals = arrivals[arrivals[:, 1] <= sent[-1] + 20_000_000]
+    index = match_lines(sent, wire, arrivals[:, 1])
+    ok = index >= 0
+    gave = np.zeros(count, bool)
+    gave[index[ok]] = True
+    cpu = np.subtract(cpu1, cpu0)
+    return dict(deployment=deployment, rate=rate, lines=count, twists=int(ok.sum()),
+                lines_with_twist=int(gave.sum()), latency_ms=(arrivals[ok, 0] - sent[index[ok]]) / 1e6,
+                achieved_rate=(count - 1) / ((sent[-1] - sent[0]) / 1e9),
+                cpu_s=float(cpu.sum()), cpu_by_process=cpu.tolist(), wall_s=wall1 - wall0,
+                exit_codes=codes, sent=sent, stamps=arrivals[ok, 1], arrival_ns=arrivals[ok, 0],
+                line_index=index[ok])
+
+
+# -- per-stage breakdown ----------------------------------------------------------------------
+
+def stage_table(run: dict, trace_dir: Path) -> list[str]:
+    """Consecutive stages between the events every sample went through, in time order."""
+    events: dict[str, dict[int, int]] = {}
+    for path in trace_dir.glob('*.json'):
+        for name, pairs in json.loads(path.read_text()).items():
+            events.setdefault(name, {}).update({int(k): int(v) for k, v in pairs})
+    stamps = run['stamps'].tolist()
+    events['write'] = dict(zip(stamps, run['sent'][run['line_index']].tolist()))
+    events['probe'] = dict(zip(stamps, run['arrival_ns'].tolist()))
+    common = sorted(set.intersection(*(set(e) for e in events.values())))
+    if not common:
+        return ['(no sample went through every traced event)']
+    times = {name: np.array([e[s] for s in common], dtype=np.int64) for name, e in events.items()}
+    order = sorted(times, key=lambda name: np.median(times[name] - times['write']))
+    rows = []
+    for a, b in zip(order, order[1:]):
+        d = (times[b] - times[a]) / 1e3
+        rows.append(f'| {EVENTS.get(a, a)} -> {EVENTS.get(b, b)} | {np.percentile(d, 50):.0f} | '
+                    f'{np.percentile(d, 99):.0f} | {d.max():.0f} | {d.mean():.0f} |')
+    total = (times['probe'] - times['write']) / 1e3
+    rows.append(f'| total (these {len(common)} samples) | {np.percentile(total, 50):.0f} | '
+                f'{np.percentile(total, 99):.0f} | {total.max():.0f} | {total.mean():.0f} |')
+    return ['| stage | p50 µs | p99 µs | max µs | mean µs |', '|---|---|---|---|---|', *rows]
+
+
+def traced_run(deployment: str, rate: float, seconds: float) -> tuple[dict, list[str]]:
+    with tempfile.TemporaryDirectory() as tmp:
+        run = one_run(deployment, rate, seconds, Path(tmp))
+        return run, stage_table(run, Path(tmp))
+
+
+# -- report -----------------------------------------------------------------------------------
+
+HEADER = ['| deployment | rate (achieved) | p50 ms | p99 ms | max ms | lines that gave a twist | '
+          'CPU per line | CPU, share of one core | exit codes |', '|---|---|---|---|---|---|---|---|---|']
+
+
+def summary_row(run: dict) -> str:
+    lat = run['latency_ms']
+    share = 100.0 * run['lines_with_twist'] / run['lines']
+    per_line = run['cpu_s'] / run['lines'] * 1e6
+    split = ''
+    if len(run['cpu_by_process']) > 1:
+        split = ' (' + ' + '.join(f'{c / run["lines"] * 1e6:.0f}' for c in run['cpu_by_process']) + ')'
+    return (f'| {LABELS[run["deployment"]]} | {run["rate"]:g} Hz ({run["achieved_rate"]:.0f}) | '
+            f'{np.percentile(lat, 50):.2f} | {np.percentile(lat, 99):.2f} | {lat.max():.2f} | '
+            f'{run["lines_with_twist"]}/{run["lines"]} ({share:.2f} %) | {per_line:.0f} µs{split} | '
+            f'{100 * run["cpu_s"] / run["wall_s"]:.0f} % | {",".join(map(str, run["exit_codes"]))} |')
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--seconds', type=float, default=10.0)
+    parser.add_argument('--rates', default='100,500')
+    parser.add_argument('--deployments', default='three,one')
+    parser.add_argument('--no-stages', action='store_true', help='skip the per-stage breakdown runs')
+    parser.add_argument('--no-baseline', action='store_true', help='skip the SingleThreadedExecutor runs')
+    parser.add_argument('--writer', type=int, help=argparse.SUPPRESS)
+    parser.add_argument('--rate', type=float, help=argparse.SUPPRESS)
+    parser.add_argument('--count', type=int, help=argparse.SUPPRESS)
+    parser.add_argument('--out', help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.writer is not None:
+        writer(args.writer, args.rate, args.count, args.out)
+        return 0
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(201, 230)))
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    started, load_before = time.monotonic(), os.getloadavg()
+    rates = [float(r) for r in args.rates.split(',')]
+    deployments = args.deployments.split(',')
+    runs = [one_run(d, r, args.seconds) for d in deployments for r in rates]
+    for run in runs:
+        print(summary_row(run), flush=True)
+    baseline = [] if args.no_baseline else [one_run('baseline', r, args.seconds) for r in rates]
+    stages = [] if args.no_stages else [traced_run(d, r, args.seconds) for d in deployments for r in rates]
+    command = f'.venv/bin/python -m bench.chain --seconds {args.seconds:g} --rates {args.rates} ' \
+              f'--deployments {args.deployments}' + (' --no-stages' if args.no_stages else '') + \
+              (' --no-baseline' if args.no_baseline else '')
+    text = [
+        '# The chain end to end: line written on the serial port -> twist received', '',
+        f'Command: `{command}`  ',
+        f'Machine: {machine()}, {platform.node()}  ',
+        f'Date: {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}; {time.monotonic() - started:.0f} s in all  ',
+        f'Load average (1, 5, 15 min) before: {" ".join(f"{x:.2f}" for x in load_before)}, after: '
+        f'{" ".join(f"{x:.2f}" for x in os.getloadavg())}', '',
+        'taislab_v8 lines (the recording interT1) written on a pseudo-terminal by a writer process at '
+        'the rate; gripper_driver (serial) -> force_estimator (analytical) -> compliance_controller '
+        '(enabled); a plain rclpy subscriber in the benchmark process stamps each twist_cmd on arrival. '
+        f'{args.seconds:g} s per run after a warm-up second. Latency = arrival - the write of the line the '
+        'twist comes from. CPU per line: node processes only (three processes: driver + estimator + '
+        'controller).', '',
+        *HEADER, *map(summary_row, runs + baseline), '',
+    ]
+    if stages:
+        text += ['## Where the time goes (runs with time stamps taken inside the nodes)', '']
+        for run, table in stages:
+            text += [f'### {LABELS[run["deployment"]]}, {run["rate"]:g} Hz', '', *HEADER, summary_row(run), '',
+                     *table, '']
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / 'chain.md').write_text('\n'.join(text) + '\n')
+    print('\n'.join(text))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
