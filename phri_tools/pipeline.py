@@ -40,7 +40,9 @@ def _locked(callback, lock):
 
 def connect_in_process(nodes) -> dict[str, int]:
     """Replace subscriptions to topics that one of `nodes` publishes by direct calls from
-    that publisher, and serialise the nodes' callbacks with one lock.
+    that publisher, and serialise each receiving node's callbacks with the handoff by one lock.
+    (Not the driver's: it already takes samples from its reader thread, under a lock of its
+    own that its lifecycle transitions take too; holding ours around them could deadlock.)
 
     A lifecycle node creates its publishers again at each configure: every publisher a node
     creates later hands off too, and an inactive lifecycle publisher hands nothing off, as it
@@ -53,13 +55,13 @@ def connect_in_process(nodes) -> dict[str, int]:
             producers[publisher.topic_name] = producers.get(publisher.topic_name, 0) + 1
     consumers: dict[str, list] = {}
     for node in nodes:
-        for subscription in list(node.subscriptions):
-            if producers.get(subscription.topic_name) != 1:
-                continue          # published outside the pipeline, or ambiguous: stays on DDS
+        handed = [s for s in node.subscriptions if producers.get(s.topic_name) == 1]
+        for subscription in handed:   # the others are published outside the pipeline: stay on DDS
             consumers.setdefault(subscription.topic_name, []).append(_locked(subscription.callback, lock))
             node.destroy_subscription(subscription)
-        for entity in (*node.timers, *node.services, *node.subscriptions):
-            entity.callback = _locked(entity.callback, lock)
+        if handed:    # a node that is handed samples: its other callbacks take the same lock
+            for entity in (*node.timers, *node.services, *node.subscriptions):
+                entity.callback = _locked(entity.callback, lock)
     for node in nodes:
         for publisher in node.publishers:
             _hand_off(publisher, consumers)
