@@ -187,10 +187,12 @@ class Operator:
         import rclpy
         from geometry_msgs.msg import TwistStamped, WrenchStamped
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
 
         from msg_conventions.ros import contract_qos
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        # Ctrl-C stays Python's KeyboardInterrupt: the demo then stops the chain and ends
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('phri_demo', namespace=names.NAMESPACE, context=self.context)
         qos = contract_qos()
         qos.depth = 1000
