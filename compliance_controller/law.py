@@ -14,13 +14,24 @@ the force. Per observable wrench axis a in (force_x, force_z, torque_z), in this
    is then used (a dead zone, not a shrinking band): the loop with a person settles in finite
    time with the force inside the band. The release below d_a is what keeps it there: at the
    stop the person's force, without the part their damping took while the arm moved, comes
-   back up, and it must come back below d_a or the arm would restart (closed_loop.py derives
-   the condition). The velocity steps at the thresholds go through the acceleration limit.
+   back up, and it must come back below d_a or the arm would restart (test/support/closed_loop.py
+   derives the condition). The velocity steps at the thresholds go through the acceleration limit.
 3. admittance M_a dv/dt + v / K_a = f: gain K_a [m/s/N or rad/s/(N m)] (the inverse of a
    virtual damping), optional virtual mass M_a [kg or kg m^2]; M_a = 0 is the paper's pure
    proportional law v = K_a f. Discretised exactly over dt, so stable for any step.
 4. limits: the linear velocity's norm <= max_linear_speed, |omega| <= max_angular_speed, and
-   the change per step <= max_linear_accel dt (norm) and max_angular_accel dt.
+   the change per step <= max_linear_accel dt (norm) and max_angular_accel dt. A speed limit
+   lowered at run time is reached at the stop deceleration (STOP_*_DECEL), not in one step.
+5. travel: the displacement integrated from the commanded twist since the last reset (the
+   arm's motion since enable, the frame turning with the commanded yaw, as a tool frame does)
+   stays within max_travel [m] (norm) and max_travel_angle [rad]: the velocity away from the
+   start is held to what still stops within the travel left r at the stop deceleration a
+   (v dt + v^2 / (2 a) <= r), so it reaches zero at the bound, slowing by at most a dt per
+   step; back toward the start is always free.
+
+The gains' ranges and their combination with the low-pass and the virtual mass keep the loop
+with a person stable over the envelope of stability.py (docs/stability.md); `gain_scale`
+(1, lowered by the supervisor when the loop rings) multiplies every gain.
 
 Axes that are off command zero whatever the wrench. The gripper-frame twist
 (linear x, z from force x, z; angular z from torque z) is finally rotated into the arm's
@@ -37,10 +48,17 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .stability import envelope_violation
+
 AXES = ('force_x', 'force_z', 'torque_z')   # = msg_conventions.names.WRENCH_AXES
 FORCE_X, FORCE_Z, TORQUE_Z = range(3)
 # Where each wrench axis acts in the 6-vector twist [vx, vy, vz, wx, wy, wz].
 TWIST_INDEX = (0, 2, 5)
+# Every stop and every braking: from the highest speeds the ranges allow (0.25 m/s, 1 rad/s)
+# to zero in STOP_TIME; slower motion stops sooner at the same deceleration.
+STOP_TIME = 0.08                       # [s]
+STOP_LINEAR_DECEL = 0.25 / STOP_TIME   # [m/s^2]
+STOP_ANGULAR_DECEL = 1.0 / STOP_TIME   # [rad/s^2]
 
 
 class ParameterError(ValueError):
@@ -64,10 +82,12 @@ class Range:
 # Force axes in SI linear units, the torque axis in angular ones.
 AXIS_RANGES = {
     'gain': {
-        'force': Range(0.0, 0.05, 'm/s/N', 'admittance gain: commanded speed per newton '
-                       '(0.05 m/s/N reaches the 0.25 m/s hand-guiding limit at 5 N)'),
-        'torque': Range(0.0, 1.0, 'rad/s/(N m)', 'admittance gain: commanded angular speed '
-                        'per newton-metre'),
+        # The highest gains the stability envelope allows (at a 50 Hz low-pass, no virtual
+        # mass); lower cut-offs and a virtual mass allow less (stability.py).
+        'force': Range(0.0, 0.0027, 'm/s/N', 'admittance gain: commanded speed per newton '
+                       '(with the low-pass and virtual mass, within the stability envelope)'),
+        'torque': Range(0.0, 0.043, 'rad/s/(N m)', 'admittance gain: commanded angular speed '
+                        'per newton-metre (within the stability envelope)'),
     },
     'deadband': {
         'force': Range(0.0, 20.0, 'N', 'forces up to this magnitude command nothing'),
@@ -89,6 +109,9 @@ RANGES = {
     'max_angular_speed': Range(0.001, 1.0, 'rad/s', 'limit of the commanded angular speed'),
     'max_linear_accel': Range(0.01, 2.5, 'm/s^2', 'limit of the change of commanded linear velocity'),
     'max_angular_accel': Range(0.01, 10.0, 'rad/s^2', 'limit of the change of commanded angular velocity'),
+    'max_travel': Range(0.01, 1.0, 'm', 'the arm moves at most this far from where it was enabled'),
+    'max_travel_angle': Range(0.01, math.pi, 'rad', 'the arm turns at most this far from where it '
+                              'was enabled'),
 }
 
 
@@ -110,13 +133,14 @@ class ComplianceParams:
     """Gains and limits, SI units; per-axis tuples are in AXES order.
 
     Defaults: force x and torque z on, force z off (its estimate is not reliable enough,
-    Ruiz-Ruiz et al. 2022 Fig. 5b). Gains: 10 N commands 0.2 m/s (0.02 m/s/N), 1 N m
-    commands 0.5 rad/s, the forces and torques of the paper's experiments. Deadbands just
-    above the estimator's error (Fx RMSE 1.2 N, Tz RMSE 0.07 N m): 1.5 N and 0.1 N m.
+    Ruiz-Ruiz et al. 2022 Fig. 5b). Gains: 0.002 m/s/N and 0.03 rad/s/(N m), gain margin 2.2
+    and 2.3 against the envelope's stiffest person (5 kN/m, 50 ms delay; docs/stability.md):
+    10 N commands 0.02 m/s, 1 N m 0.03 rad/s. Deadbands just above the estimator's error
+    (Fx RMSE 1.2 N, Tz RMSE 0.07 N m): 1.5 N and 0.1 N m. Travel 0.3 m and 45 degrees.
     """
 
     enabled: tuple[bool, bool, bool] = (True, False, True)
-    gain: tuple[float, float, float] = (0.02, 0.02, 0.5)
+    gain: tuple[float, float, float] = (0.002, 0.002, 0.03)
     deadband: tuple[float, float, float] = (1.5, 1.5, 0.1)
     virtual_mass: tuple[float, float, float] = (0.0, 0.0, 0.0)
     lowpass_cutoff_hz: float = 5.0
@@ -125,6 +149,8 @@ class ComplianceParams:
     max_angular_speed: float = 0.5
     max_linear_accel: float = 1.0
     max_angular_accel: float = 2.0
+    max_travel: float = 0.3
+    max_travel_angle: float = math.pi / 4
     # roll, pitch, yaw [rad] of the gripper frame in the arm's command frame.
     command_frame_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rotation: np.ndarray = field(init=False, repr=False, compare=False)
@@ -144,6 +170,10 @@ class ComplianceParams:
             rng.check(name, float(getattr(self, name)))
         if len(self.command_frame_rpy) != 3 or not all(map(math.isfinite, self.command_frame_rpy)):
             raise ParameterError(f'command_frame_rpy must be 3 finite angles, got {self.command_frame_rpy}')
+        for axis, gain, mass in zip(AXES, self.gain, self.virtual_mass):
+            violation = envelope_violation(axis, float(gain), float(self.lowpass_cutoff_hz), float(mass))
+            if violation:
+                raise ParameterError(violation)
 
     def with_changes(self, **changes) -> ComplianceParams:
         """A validated copy (raises ParameterError and leaves self unchanged on a bad value)."""
@@ -158,10 +188,14 @@ class ComplianceLaw:
         self.reset()
 
     def reset(self):
-        """Forget the filter and the velocity: the next command starts from rest."""
+        """Forget the filter, the velocity and the travel: the next command starts from rest,
+        here."""
         self.filtered = np.zeros(3)
         self.velocity = np.zeros(3)   # per-axis velocity in the gripper frame (vx, vz, wz)
         self.moving = np.zeros(3, dtype=bool)   # past the deadband, not yet below its release
+        self.position = np.zeros(3)   # travel since the reset, in the frame at the reset [m]
+        self.yaw = 0.0                # [rad]
+        self.gain_scale = 1.0
 
     def set_params(self, params: ComplianceParams):
         """New gains and limits from the next step on; the state carries over."""
@@ -172,16 +206,17 @@ class ComplianceLaw:
         is the time since the previous sample (0 for the first: the state stays at rest)."""
         p = self.params
         wrench = np.asarray(wrench, dtype=float)
+        self._integrate_travel(dt)
         self.filtered += (1.0 - math.exp(-2.0 * math.pi * p.lowpass_cutoff_hz * dt)) * (
             wrench - self.filtered)
         enabled = np.asarray(p.enabled, dtype=bool)
         magnitude, deadband = np.abs(self.filtered), np.asarray(p.deadband)
         threshold = np.where(self.moving, p.deadband_release * deadband, deadband)
         self.moving = enabled & (magnitude > threshold)
-        target = np.where(self.moving, np.asarray(p.gain) * self.filtered, 0.0)
+        target = np.where(self.moving, self.gain_scale * np.asarray(p.gain) * self.filtered, 0.0)
         # An axis switched off (at run time) aims at rest at once, whatever its virtual mass.
         desired = np.where(enabled, self._admittance(target, dt), 0.0)
-        self.velocity = self._limit(desired, dt)
+        self.velocity = self._limit_travel(self._limit(desired, dt), dt)
         return self.twist(self.velocity)
 
     def _admittance(self, target: np.ndarray, dt: float) -> np.ndarray:
@@ -193,14 +228,44 @@ class ComplianceLaw:
     def _limit(self, desired: np.ndarray, dt: float) -> np.ndarray:
         """Speed limits, then acceleration limits from the present velocity, then the speed
         limits again: a no-op unless a limit was lowered at run time while faster, and then
-        the speed limit wins (the command drops to it at once)."""
+        the command comes down to it at the stop deceleration."""
         p = self.params
         linear = _clip_norm(desired[:2], p.max_linear_speed)
         angular = _clip_norm(desired[2:], p.max_angular_speed)
         linear = self.velocity[:2] + _clip_norm(linear - self.velocity[:2], p.max_linear_accel * dt)
         angular = self.velocity[2:] + _clip_norm(angular - self.velocity[2:], p.max_angular_accel * dt)
-        return np.concatenate([_clip_norm(linear, p.max_linear_speed),
-                               _clip_norm(angular, p.max_angular_speed)])
+        linear_cap = max(p.max_linear_speed, np.linalg.norm(self.velocity[:2]) - STOP_LINEAR_DECEL * dt)
+        angular_cap = max(p.max_angular_speed, np.linalg.norm(self.velocity[2:]) - STOP_ANGULAR_DECEL * dt)
+        return np.concatenate([_clip_norm(linear, linear_cap), _clip_norm(angular, angular_cap)])
+
+    def _world_velocity(self, velocity: np.ndarray) -> np.ndarray:
+        """The linear velocity (vx, vz) of the turning gripper frame in the frame at the reset."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return np.array([c * velocity[0], s * velocity[0], velocity[1]])
+
+    def _integrate_travel(self, dt: float):
+        """The last command, held for dt, moved the arm."""
+        self.position = self.position + self._world_velocity(self.velocity) * dt
+        self.yaw += self.velocity[2] * dt
+
+    def _limit_travel(self, velocity: np.ndarray, dt: float) -> np.ndarray:
+        """Away from the start no faster than it can still stop at the bound."""
+        p = self.params
+        velocity = velocity.copy()
+        distance = float(np.linalg.norm(self.position))
+        if distance > 0.0:
+            normal = self.position / distance
+            outward = float(self._world_velocity(velocity) @ normal)
+            allowed = _braking_speed(p.max_travel - distance, STOP_LINEAR_DECEL, dt)
+            if outward > allowed:
+                c, s = math.cos(self.yaw), math.sin(self.yaw)
+                along = np.array([c * normal[0] + s * normal[1], normal[2]])   # in (vx, vz)
+                if along @ along > 1e-12:
+                    velocity[:2] -= (outward - allowed) * along / (along @ along)
+        if self.yaw * velocity[2] > 0.0:
+            allowed = _braking_speed(p.max_travel_angle - abs(self.yaw), STOP_ANGULAR_DECEL, dt)
+            velocity[2] = math.copysign(min(abs(velocity[2]), allowed), velocity[2])
+        return velocity
 
     def twist(self, axis_velocity: np.ndarray) -> np.ndarray:
         """Gripper-frame axis velocities (vx, vz, wz) -> command-frame 6-vector twist."""
@@ -216,6 +281,14 @@ class ComplianceLaw:
         self.reset()
         dts = np.diff(stamps_s, prepend=stamps_s[:1])
         return np.array([self.step(w, max(dt, 0.0)) for w, dt in zip(wrenches, dts)]).reshape(-1, 6)
+
+
+def _braking_speed(remaining: float, deceleration: float, dt: float) -> float:
+    """The highest speed v whose step v dt plus its braking distance v^2 / (2 a) fits in
+    `remaining`: v = sqrt((a dt)^2 + 2 a r) - a dt. Step by step the speed then falls by at
+    most a dt, and is zero at the bound."""
+    remaining = max(remaining, 0.0)
+    return math.sqrt((deceleration * dt) ** 2 + 2.0 * deceleration * remaining) - deceleration * dt
 
 
 def _clip_norm(vector: np.ndarray, limit: float) -> np.ndarray:

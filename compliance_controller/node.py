@@ -1,9 +1,10 @@
-"""compliance_controller node: interaction_wrench in, twist_cmd out, one per wrench.
+"""compliance_controller node: interaction_wrench in, twist_cmd out, one per accepted wrench.
 
-Thin wrapper around the ROS-free law (law.py) and safety supervisor (safety.py): parameters,
-topics, the ~/enable service, the staleness timer and /diagnostics. Starts disabled.
+Thin wrapper around the ROS-free law (law.py) and safety supervisor (safety.py): parameters
+(a change that loosens safety is refused while enabled), topics, the ~/enable service, the
+tick that finds staleness, clock steps and extra publishers and ramps the stops, and
+/diagnostics. Starts disabled, and is silent while disabled or latched.
 """
-import math
 import sys
 import time
 
@@ -21,14 +22,25 @@ from msg_conventions.ros import (
     contract_qos,
     declare_parameters,
     declare_with_descriptor,
+    ns_to_stamp,
     run_node,
     stamp_to_ns,
 )
 
 from .law import AXES, AXIS_RANGES, RANGES, ComplianceLaw, ComplianceParams, ParameterError, axis_range
-from .safety import LATCHING, SAFETY_RANGES, STOP_REASONS, SafetyLimits, Supervisor
+from .safety import (
+    FAULTS,
+    IMMEDIATE,
+    LATCHED,
+    RUNNING,
+    SAFETY_RANGES,
+    STOPPING,
+    SafetyLimits,
+    Supervisor,
+    loosening,
+)
 
-STALE_CHECK_PERIOD = 0.01   # [s] the zero twist follows the staleness within this
+TICK_PERIOD = 0.005   # [s] staleness, clock and publishers checked, stop ramps published, this often
 
 READ_ONLY = {
     'gripper': (names.DEFAULT_GRIPPER, 'gripper description (accepted by every node; the '
@@ -37,6 +49,7 @@ READ_ONLY = {
     'command_frame_rpy': ([0.0, 0.0, 0.0], 'roll, pitch, yaw [rad] of the gripper frame in the '
                           'command frame (fixed rotation applied to the twist)'),
     'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
+    'wrench_frame_id': (names.DEFAULT_FRAME, 'the only frame_id of interaction_wrench accepted'),
 }
 
 
@@ -89,24 +102,31 @@ class ComplianceControllerNode(Node):
             self.tunable.append(name)
         self.frame_id = self.get_parameter('frame_id').value
         params, limits = self._build(self._values())
-        self.supervisor = Supervisor(ComplianceLaw(params), limits)
+        self.supervisor = Supervisor(ComplianceLaw(params), limits,
+                                     wrench_frame=self.get_parameter('wrench_frame_id').value,
+                                     sim_time=bool(self.get_parameter('use_sim_time').value))
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
         self.publisher = self.create_publisher(TwistStamped, names.TWIST_CMD, contract_qos())
-        self.create_subscription(WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, contract_qos())
+        self.subscription = self.create_subscription(
+            WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, contract_qos())
         self.create_service(SetBool, '~/enable', self.on_enable)
-        self.create_timer(STALE_CHECK_PERIOD, self.on_stale_check)
+        self.create_timer(TICK_PERIOD, self.on_tick)
         self.health = Health(self, 'compliance', self.get_parameter('diagnostics_period').value,
                              self.report)
 
         self.received = 0
         self.published = 0
+        self.publishers_seen = (0, 0)
+        self._state = self.supervisor.state
         self._rate = RateMeter()
         self.get_logger().info(
             f'compliance controller ready, disabled (call ~/enable): axes '
-            f'{[a for a, on in zip(AXES, params.enabled) if on]}, twist frame {self.frame_id}, '
-            f'limits {params.max_linear_speed} m/s, {params.max_angular_speed} rad/s')
+            f'{[a for a, on in zip(AXES, params.enabled) if on]}, wrench frame '
+            f'{self.supervisor.wrench_frame}, twist frame {self.frame_id}, limits '
+            f'{params.max_linear_speed} m/s, {params.max_angular_speed} rad/s, {limits.force_limit} N, '
+            f'{limits.torque_limit} N m')
 
     # Parameters ---------------------------------------------------------------------------
     def _values(self, changes=()) -> dict:
@@ -127,78 +147,114 @@ class ComplianceControllerNode(Node):
         return params, limits
 
     def on_set_parameters(self, changed) -> SetParametersResult:
+        reason = self._refusal(changed)
+        if reason:
+            self.get_logger().warning(f'refused parameter change: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _refusal(self, changed) -> str:
         try:
             self._build(self._values(changed))
         except (ParameterError, TypeError, ValueError) as exc:
-            self.get_logger().warning(f'rejected parameter change: {exc}')
-            return SetParametersResult(successful=False, reason=str(exc))
-        return SetParametersResult(successful=True)
+            return str(exc)
+        if not self.supervisor.enabled:
+            return ''
+        if any(p.name == 'use_sim_time' and p.value != self.supervisor.sim_time for p in changed):
+            return 'use_sim_time changes the clock stamps are judged by: disable first'
+        old = self._values()
+        reasons = loosening(old, {p.name: p.value for p in changed if p.name in old})
+        if reasons:
+            return f'loosens safety while enabled ({self.supervisor.state}): {"; ".join(reasons)}; disable first'
+        return ''
 
     def on_parameters_set(self, changed):
         params, limits = self._build(self._values())
         self.supervisor.law.set_params(params)
         self.supervisor.set_limits(limits)
+        self.supervisor.sim_time = bool(self.get_parameter('use_sim_time').value)
         changes = ', '.join(f'{p.name}={p.value}' for p in changed)
         self.get_logger().info(f'parameters changed: {changes}')
 
     # Events -------------------------------------------------------------------------------
-    def on_wrench(self, msg: WrenchStamped):
+    def on_wrench(self, msg: WrenchStamped, info=None):
         self.received += 1
         f, t = msg.wrench.force, msg.wrench.torque
-        wrench = [f.x, f.z, t.z]
-        if not all(map(math.isfinite, (f.y, t.x, t.y))):   # a corrupt message, whichever part
-            wrench = [math.nan] * 3
-        decision = self.supervisor.on_wrench(
-            wrench, stamp_to_ns(msg.header.stamp), time.monotonic())
-        self.publish(msg.header.stamp, decision)
+        command = self.supervisor.on_wrench(
+            (f.x, f.y, f.z), (t.x, t.y, t.z), msg.header.frame_id, stamp_to_ns(msg.header.stamp),
+            publisher_id(info), self.get_clock().now().nanoseconds, time.monotonic())
+        self.emit(command)
 
-    def on_stale_check(self):
-        decision = self.supervisor.on_tick(time.monotonic())
-        if decision is not None:   # explicit stop: stamped now, so the arm does not discard it
-            self.publish(self.get_clock().now().to_msg(), decision)
+    def on_tick(self):
+        self.publishers_seen = (self.count_publishers(self.subscription.topic_name),
+                                self.count_publishers(self.publisher.topic_name))
+        self.supervisor.set_graph(*self.publishers_seen)
+        self.emit(self.supervisor.on_tick(self.get_clock().now().nanoseconds, time.monotonic()))
 
     def on_enable(self, request, response):
-        response.message = self.supervisor.set_enabled(bool(request.data))
-        response.success = True
-        self.get_logger().info(f'~/enable {request.data}: {response.message}')
+        response.success, response.message, command = self.supervisor.set_enabled(
+            bool(request.data), time.monotonic())
+        if response.success:
+            self.get_logger().info(f'~/enable {request.data}: {response.message}')
+        else:
+            self.get_logger().warning(f'~/enable {request.data}: {response.message}')
+        self.emit(command)
         return response
 
-    def publish(self, stamp, decision):
-        self.publisher.publish(twist_msg(stamp, self.frame_id, decision.twist))
-        self.published += 1
-        if decision.new_stop:
-            self.log_stop(decision.stop_reason)
-
-    def log_stop(self, reason: str):
-        if reason in LATCHING:   # rare (needs a re-enable each time) and serious: every time
-            self.get_logger().error(
-                f'stop ({reason}): wrench beyond the safety limit; publishing zero twists '
-                'until ~/enable true')
-        else:
-            self.health.log_first(reason, f'stop ({reason}): zero twist published')
+    def emit(self, command):
+        """Publish a command, log what the supervisor found, report a change of state at once."""
+        if command is not None:
+            stamp = (self.get_clock().now().to_msg() if command.stamp_ns is None
+                     else ns_to_stamp(command.stamp_ns))
+            self.publisher.publish(twist_msg(stamp, self.frame_id, command.twist))
+            self.published += 1
+        sv = self.supervisor
+        for cause, detail in sv.events:
+            self.health.log_first(cause, f'{cause}: {detail}')
+        sv.events.clear()
+        if sv.state != self._state:
+            self._state = sv.state
+            if sv.state in (STOPPING, LATCHED) and sv.stop_reason in FAULTS:
+                how = 'zero at once' if sv.stop_reason in IMMEDIATE else 'ramping to zero'
+                self.get_logger().error(f'stop ({sv.stop_reason}): {how}; latched until ~/enable true')
+            self.health.publish()
 
     def report(self):
         now = time.monotonic()
         rate = self._rate.rate(self.received, now)
         sv = self.supervisor
-        state = sv.state
-        if sv.latched:
-            level, message = names.ERROR, f'stopped: {state}, needs ~/enable'
-        elif state == 'running':
+        graph = sv.graph_error()
+        if graph:
+            level, message = names.ERROR, f'{sv.state}: {graph}'
+        elif sv.state == LATCHED:
+            level, message = names.ERROR, f'latched ({sv.stop_reason}): needs ~/enable true'
+        elif sv.state == STOPPING:
+            level, message = names.WARN, f'stopping ({sv.stop_reason})'
+        elif sv.state == RUNNING:
             level, message = names.OK, 'running'
         else:
-            level, message = names.WARN, f'stopped: {state}'
+            level, message = names.OK, 'disabled (call ~/enable)'
         age = None if sv.last_receipt is None else now - sv.last_receipt
+        law = sv.law
         values = {
-            'state': state, 'enabled': sv.enabled, 'wrenches_received': self.received,
+            'state': sv.state, 'stop_reason': sv.stop_reason, 'wrenches_received': self.received,
             'twists_published': self.published, 'input_rate_hz': f'{rate:.1f}',
-            'seconds_since_last_wrench': 'never' if age is None else f'{age:.3f}',
-            'last_stop_reason': sv.last_stop_reason,
-            'non_monotonic_stamps': sv.non_monotonic_stamps,
+            'seconds_since_last_accepted_wrench': 'never' if age is None else f'{age:.3f}',
+            'wrench_publishers': self.publishers_seen[0], 'twist_publishers': self.publishers_seen[1],
+            'gain_scale': law.gain_scale, 'travel_m': f'{float(np.linalg.norm(law.position)):.4f}',
+            'travel_rad': f'{abs(law.yaw):.4f}', 'enable_refusal': sv.enable_refusal(now) or 'none',
         }
-        values.update({f'stops_{r}': sv.trips[r] for r in STOP_REASONS})
-        values.update({f'zero_twists_{r}': sv.stops[r] for r in STOP_REASONS})
+        values.update({f'rejected_{cause}': sv.rejected[cause] for cause in FAULTS})
+        values.update({f'stops_{cause}': sv.faults[cause] for cause in FAULTS})
         return level, message, self.get_parameter('gripper').value, values
+
+
+def publisher_id(info) -> bytes | None:
+    """The publishing endpoint's GID from a MessageInfo (None when the middleware gives none)."""
+    gid = None if info is None else info.get('publisher_gid')
+    if isinstance(gid, dict):
+        gid = gid.get('data')
+    return None if gid is None else bytes(gid)
 
 
 # A configuration the node cannot run with: one fatal line, exit code 1 (also in gripper_pipeline).

@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from compliance_controller.law import ComplianceLaw, ComplianceParams, ParameterError
+from compliance_controller.law import (STOP_ANGULAR_DECEL, STOP_LINEAR_DECEL, STOP_TIME, ComplianceLaw,
+                                      ComplianceParams, ParameterError)
 
 DT = 0.01   # the estimator's 100 Hz
 
@@ -19,7 +20,7 @@ def steady(law, wrench, n=200, dt=DT):
 
 def test_pushing_plus_x_moves_plus_x_at_gain_times_force():
     params = ComplianceParams()
-    fx = 5.0   # K fx = 0.1 m/s, below the 0.2 m/s limit
+    fx = 5.0   # K fx = 0.01 m/s, below the 0.2 m/s limit
     twist = steady(ComplianceLaw(params), [fx, 0.0, 0.0])
     # After 60 filter time constants the filtered force equals fx to 1e-20: exact K f.
     assert twist[0] == pytest.approx(params.gain[0] * fx, rel=1e-9)
@@ -29,7 +30,7 @@ def test_pushing_plus_x_moves_plus_x_at_gain_times_force():
 
 def test_twisting_plus_z_turns_plus_z():
     params = ComplianceParams()
-    tz = 0.6   # K tz = 0.3 rad/s, below the 0.5 rad/s limit
+    tz = 0.6   # K tz = 0.018 rad/s, below the 0.5 rad/s limit
     twist = steady(ComplianceLaw(params), [0.0, 0.0, tz])
     assert twist[5] == pytest.approx(params.gain[2] * tz, rel=1e-9)
     assert np.all(twist[:5] == 0.0)
@@ -68,20 +69,21 @@ def test_a_moving_axis_stops_only_below_the_release_fraction_of_its_deadband():
 
 
 def test_low_pass_step_response_is_first_order_with_the_cutoff():
-    params = ComplianceParams(deadband=(0.0, 0.0, 0.0), max_linear_accel=2.5, lowpass_cutoff_hz=2.0)
+    params = ComplianceParams(gain=(0.0015, 0.0015, 0.03), deadband=(0.0, 0.0, 0.0), max_linear_accel=2.5,
+                              lowpass_cutoff_hz=2.0)
     law = ComplianceLaw(params)
-    fx, k = 2.0, params.gain[0]
-    for n in range(1, 6):   # velocity 0.04 m/s at most: the 2.5 m/s^2 limit allows 0.025 per step
+    fx, k = 20.0, params.gain[0]
+    for n in range(1, 6):   # velocity 0.03 m/s at most: the 2.5 m/s^2 limit allows 0.025 per step
         twist = law.step([fx, 0.0, 0.0], DT)
         expected = k * fx * (1 - math.exp(-2 * math.pi * params.lowpass_cutoff_hz * n * DT))
         assert twist[0] == pytest.approx(expected, rel=1e-9)
 
 
 def test_virtual_mass_gives_the_admittance_time_constant_m_times_k():
-    params = ComplianceParams(deadband=(0.0, 0.0, 0.0), virtual_mass=(2.0, 0.0, 0.0),
+    params = ComplianceParams(deadband=(0.0, 0.0, 0.0), virtual_mass=(20.0, 0.0, 0.0),
                               lowpass_cutoff_hz=50.0, max_linear_accel=2.5)
     law = ComplianceLaw(params)
-    fx, k = 4.0, params.gain[0]
+    fx, k = 40.0, params.gain[0]
     tau = params.virtual_mass[0] * k   # 0.04 s
     twist = [law.step([fx, 0.0, 0.0], 0.001) for _ in range(int(round(5 * tau / 0.001)))][-1]
     # After 5 tau the admittance is within e^-5 (0.7 %) of K f; the 50 Hz filter's own lag
@@ -92,36 +94,78 @@ def test_virtual_mass_gives_the_admittance_time_constant_m_times_k():
     assert first[0] < (1 - math.exp(-1)) * k * fx   # slower than the massless law's 100 %
 
 
+FAR = {'max_travel': 1.0, 'max_travel_angle': math.pi}   # travel out of the way
+
+
 def test_speed_limits_hold_for_large_wrenches():
-    params = ComplianceParams()
-    twist = steady(ComplianceLaw(params), [50.0, 0.0, 5.0])   # asks 1 m/s, 2.5 rad/s
+    params = ComplianceParams(**FAR)
+    twist = steady(ComplianceLaw(params), [150.0, 0.0, 30.0], n=100)   # asks 0.3 m/s, 0.9 rad/s
     assert np.linalg.norm(twist[:3]) == pytest.approx(params.max_linear_speed)
     assert abs(twist[5]) == pytest.approx(params.max_angular_speed)
-    both = ComplianceParams(enabled=(True, True, True))
-    twist = steady(ComplianceLaw(both), [50.0, 50.0, 0.0])
+    both = ComplianceParams(enabled=(True, True, True), **FAR)
+    twist = steady(ComplianceLaw(both), [150.0, 150.0, 0.0], n=100)
     assert np.linalg.norm(twist[:3]) == pytest.approx(both.max_linear_speed)   # the norm, not per axis
     assert twist[0] == pytest.approx(twist[2])
 
 
 def test_acceleration_limit_bounds_every_step():
-    params = ComplianceParams(lowpass_cutoff_hz=50.0)
+    params = ComplianceParams(lowpass_cutoff_hz=50.0, **FAR)
     law = ComplianceLaw(params)
     previous = np.zeros(6)
     rng = np.random.default_rng(5)
     for _ in range(500):
         dt = rng.uniform(0.002, 0.03)
-        twist = law.step(rng.choice([-1, 1]) * rng.uniform(0, 30, 3), dt)
+        twist = law.step(rng.choice([-1, 1]) * rng.uniform(0, 300, 3), dt)
         assert np.linalg.norm(twist[:3] - previous[:3]) <= params.max_linear_accel * dt * (1 + 1e-9)
         assert np.linalg.norm(twist[3:] - previous[3:]) <= params.max_angular_accel * dt * (1 + 1e-9)
         assert np.linalg.norm(twist[:3]) <= params.max_linear_speed * (1 + 1e-9)
         previous = twist
 
 
-def test_a_speed_limit_lowered_at_run_time_holds_from_the_next_command():
-    law = ComplianceLaw(ComplianceParams())
-    assert steady(law, [40.0, 0.0, 0.0])[0] == pytest.approx(0.2)
-    law.set_params(ComplianceParams(max_linear_speed=0.05))
-    assert law.step([40.0, 0.0, 0.0], DT)[0] == pytest.approx(0.05)
+def test_a_speed_limit_lowered_at_run_time_is_reached_at_the_stop_deceleration():
+    law = ComplianceLaw(ComplianceParams(max_travel=1.0))
+    assert steady(law, [150.0, 0.0, 0.0], n=100)[0] == pytest.approx(0.2)
+    law.set_params(ComplianceParams(max_linear_speed=0.05, max_travel=1.0))
+    speeds = [0.2] + [law.step([150.0, 0.0, 0.0], DT)[0] for _ in range(12)]
+    steps = -np.diff(speeds)
+    assert np.all(steps <= STOP_LINEAR_DECEL * DT * (1 + 1e-9))     # no step down at once
+    assert speeds[int(np.ceil(STOP_TIME / DT))] == pytest.approx(0.05)   # there within STOP_TIME
+    assert speeds[-1] == pytest.approx(0.05)
+
+
+def test_travel_stops_at_the_bound_with_a_bounded_deceleration_and_back_is_free():
+    params = ComplianceParams()
+    law = ComplianceLaw(params)
+    speeds = [law.step([150.0, 0.0, 0.0], DT)[0] for _ in range(400)]   # 0.2 m/s for 4 s: 0.8 m asked
+    law.step([150.0, 0.0, 0.0], DT)
+    assert np.linalg.norm(law.position) <= params.max_travel * (1 + 1e-9)
+    assert np.linalg.norm(law.position) > params.max_travel - 1e-3
+    assert speeds[-1] == 0.0                                   # at the bound: no command outward
+    assert np.all(-np.diff(speeds) <= STOP_LINEAR_DECEL * DT * (1 + 1e-6))
+    back = [law.step([-150.0, 0.0, 0.0], DT)[0] for _ in range(20)]
+    assert back[-1] < -0.1                                     # toward the start: free
+
+
+def test_travel_integrates_the_turning_frame_and_bounds_the_angle():
+    params = ComplianceParams(enabled=(True, False, True))
+    law = ComplianceLaw(params)
+    for _ in range(800):   # push and twist: the arm turns while it moves
+        twist = law.step([150.0, 0.0, 30.0], DT)
+    assert abs(law.yaw) <= params.max_travel_angle * (1 + 1e-9)
+    assert twist[5] == 0.0
+    # The frame turns by w dt within a step, so the outward direction the limit reads lags
+    # by that: an overshoot of v dt (w dt) at most, 0.2 m/s 10 ms 5 mrad = 1e-5 m.
+    assert np.linalg.norm(law.position) <= params.max_travel + 1e-5
+    assert law.position[1] != 0.0          # the frame turned: the X motion bent into world Y
+    assert STOP_ANGULAR_DECEL * STOP_TIME == pytest.approx(1.0)
+
+
+def test_gain_scale_scales_every_gain():
+    law = ComplianceLaw()
+    law.gain_scale = 0.5
+    twist = steady(law, [5.0, 0.0, 0.6])
+    assert twist[0] == pytest.approx(0.5 * law.params.gain[0] * 5.0)
+    assert twist[5] == pytest.approx(0.5 * law.params.gain[2] * 0.6)
 
 
 def test_fixed_rotation_into_the_command_frame():
@@ -153,6 +197,10 @@ def test_run_on_a_recording_gives_the_same_numbers_as_step():
     ({'deadband': (1.0, -1.0, 0.1)}, 'force_z.deadband'),
     ({'max_angular_speed': float('nan')}, 'max_angular_speed'),
     ({'lowpass_cutoff_hz': 0.0}, 'lowpass_cutoff_hz'),
+    ({'gain': (0.0025, 0.002, 0.03)}, 'force_x: gain 0.0025 .* gain margin of 1.75'),   # the envelope
+    ({'lowpass_cutoff_hz': 0.5}, 'force_x: gain 0.002 .* 0.5 Hz low-pass'),               # lag
+    ({'virtual_mass': (0.0, 0.0, 3.0)}, 'torque_z: gain 0.03 .* virtual mass 3'),
+    ({'max_travel': 2.0}, 'max_travel'),
 ])
 def test_out_of_range_parameters_are_refused_with_their_name(changes, name):
     with pytest.raises(ParameterError, match=name):
