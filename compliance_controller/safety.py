@@ -129,32 +129,40 @@ def ramp_duration(velocity: np.ndarray) -> float:
 
 
 class RingingMonitor:
-    """The loop ringing: `reversals` successive reversals of an axis' commanded velocity, each
-    within `half_period` of the one before, the velocity beyond `speed_fraction` of its limit
-    on both sides. A person guiding the arm back and forth reverses it about once a second or
-    less; an unstable loop rings near w_180 (docs/stability.md): 3 Hz for a stiffer person
-    than the envelope's, above 1 Hz (a half period under 0.5 s) for loop delays up to 0.2 s.
-    Longer delays before the controller show as stale stamps and stop it anyway."""
+    """The loop ringing: `reversals` successive reversals of an axis' commanded velocity, the
+    velocity beyond `speed_fraction` of its limit on both sides, each one either within
+    `half_period` of the one before, or within `slow_half_period` with a larger swing than
+    the one before (a growing oscillation). A person guiding the arm back and forth reverses
+    it about once a second or less; an unstable loop rings near w_180 (docs/stability.md):
+    3 Hz for a person much stiffer than the envelope's, above 1 Hz (a half period under
+    0.5 s) for loop delays up to 0.2 s, and slower for longer ones, where it grows."""
 
-    def __init__(self, half_period: float = 0.5, reversals: int = 3, speed_fraction: float = 0.05):
-        self.half_period, self.reversals, self.speed_fraction = half_period, reversals, speed_fraction
+    def __init__(self, half_period: float = 0.5, slow_half_period: float = 2.0, reversals: int = 2,
+                 speed_fraction: float = 0.05):
+        self.half_period, self.slow_half_period = half_period, slow_half_period
+        self.reversals, self.speed_fraction = reversals, speed_fraction
         self.reset()
 
     def reset(self):
         self.sign = np.zeros(3)
         self.last_change = np.full(3, -math.inf)
         self.count = np.zeros(3, dtype=int)
+        self.swing = np.zeros(3)          # the largest |v| since the last reversal
+        self.last_swing = np.zeros(3)     # that of the half cycle before
 
     def update(self, mono: float, velocity: np.ndarray, speed_limits: np.ndarray) -> bool:
         significant = np.abs(velocity) > self.speed_fraction * speed_limits
-        sign = np.where(significant, np.sign(velocity), 0.0)
         for axis in np.flatnonzero(significant):
-            if self.sign[axis] == 0.0:
-                self.sign[axis], self.last_change[axis] = sign[axis], mono
-            elif sign[axis] != self.sign[axis]:
-                fast = mono - self.last_change[axis] <= self.half_period
-                self.count[axis] = self.count[axis] + 1 if fast else 1
-                self.sign[axis], self.last_change[axis] = sign[axis], mono
+            sign = math.copysign(1.0, velocity[axis])
+            if self.sign[axis] != 0.0 and sign != self.sign[axis]:
+                interval = mono - self.last_change[axis]
+                growing = 0.0 < self.last_swing[axis] < self.swing[axis]
+                ringing = interval <= self.half_period or (interval <= self.slow_half_period and growing)
+                self.count[axis] = self.count[axis] + 1 if ringing else 1
+                self.last_swing[axis], self.swing[axis] = self.swing[axis], 0.0
+            if sign != self.sign[axis]:
+                self.sign[axis], self.last_change[axis] = sign, mono
+            self.swing[axis] = max(self.swing[axis], abs(velocity[axis]))
         if np.any(self.count >= self.reversals):
             self.count[:] = 0
             return True

@@ -146,3 +146,62 @@ def tracking_error_bound(gain: float, deadband: float, release: float, person: P
                          cos_min: float = 1.0) -> float:
     """|e_final| < r d (1 + K b) / (k cos psi_max) [m or rad]."""
     return release * deadband * (1.0 + gain * person.damping) / (person.stiffness * cos_min)
+
+
+EPOCH_NS = 1_765_000_000 * 10**9
+
+
+@dataclass
+class LoopRun:
+    """A run's history, one row per wrench sample."""
+
+    times: np.ndarray        # [s] from the first sample
+    wrenches: np.ndarray     # (n, 3) Fx, Fz, Tz the gripper measured
+    errors: np.ndarray       # (n, 2) lateral, yaw
+    twists: np.ndarray       # (n, 6) the command the arm was acting on at the sample
+    states: list             # the supervisor's state after the sample
+    gain_scales: np.ndarray
+
+
+def run_supervised(supervisor, loop: ArmPersonLoop, duration: float, delay: float,
+                   period: float = 0.01, tick: float = 0.005) -> LoopRun:
+    """The supervisor (and its law) in the loop with the arm and person, in simulated time:
+    a wrench sample every `period`, the supervisor's tick every `tick`, and the arm acting on
+    each twist `delay` after it was sent (the transport delay; a multiple of `tick`), holding
+    it until the next. The supervisor is armed first, as a person would: five samples at
+    rest, then ~/enable. Exact and repeatable: both clocks are the simulation's."""
+    from compliance_controller.safety import ENABLE_MIN_ACCEPTED, RUNNING
+    mono = 0.0
+    for _ in range(ENABLE_MIN_ACCEPTED):
+        mono += period
+        supervisor.on_wrench((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), supervisor.wrench_frame,
+                             EPOCH_NS + int(round(mono * 1e9)), b'person', EPOCH_NS + int(round(mono * 1e9)),
+                             mono)
+    ok, message, _ = supervisor.set_enabled(True, mono)
+    assert ok and supervisor.state == RUNNING, message
+    start = mono
+    per_sample = int(round(period / tick))
+    lag = int(round(delay / tick))
+    queue = [np.zeros(6)] * (lag + 1)          # twists in flight, oldest first
+    latest = np.zeros(6)
+    rows, states, scales = [], [], []
+    for k in range(int(round(duration / tick))):
+        mono = start + (k + 1) * tick
+        ros_ns = EPOCH_NS + int(round(mono * 1e9))
+        acting = queue.pop(0)
+        loop.step(acting, tick)
+        command = None
+        if k % per_sample == 0:
+            wrench = loop.wrench()
+            command = supervisor.on_wrench((wrench[0], 0.0, wrench[1]), (0.0, 0.0, wrench[2]),
+                                           supervisor.wrench_frame, ros_ns, b'person', ros_ns, mono)
+            rows.append((mono - start, *wrench, *loop.errors(), *acting))
+            states.append(supervisor.state)
+            scales.append(supervisor.law.gain_scale)
+        ticked = supervisor.on_tick(ros_ns, mono)
+        command = ticked if ticked is not None else command
+        if command is not None:
+            latest = command.twist
+        queue.append(latest)
+    h = np.array(rows)
+    return LoopRun(h[:, 0], h[:, 1:4], h[:, 4:6], h[:, 6:12], states, np.array(scales))
