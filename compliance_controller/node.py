@@ -11,6 +11,7 @@ import time
 import numpy as np
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from std_srvs.srv import SetBool
@@ -112,7 +113,9 @@ class ComplianceControllerNode(Node):
         self.subscription = self.create_subscription(
             WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, contract_qos())
         self.create_service(SetBool, '~/enable', self.on_enable)
-        self.create_timer(TICK_PERIOD, self.on_tick)
+        # The tick runs on the steady clock: under use_sim_time a paused /clock must not
+        # pause the staleness check and the stop ramps.
+        self.create_timer(TICK_PERIOD, self.on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.health = Health(self, 'compliance', self.get_parameter('diagnostics_period').value,
                              self.report)
 

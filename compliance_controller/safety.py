@@ -69,7 +69,10 @@ FAULTS = REJECTIONS + (INPUT_TIMEOUT, CLOCK_JUMP, WRENCH_PUBLISHERS, TWIST_PUBLI
 IMMEDIATE = (NON_FINITE, FORCE_LIMIT, TORQUE_LIMIT)
 
 # The stop ramp: law.STOP_TIME at most, at law.STOP_LINEAR_DECEL and STOP_ANGULAR_DECEL.
-MAX_STAMP_LEAD = 0.005                 # [s] a stamp ahead of the clock by more is rejected
+# [s] a stamp ahead of the clock by more is rejected. Under use_sim_time the clock comes in
+# steps on /clock (a player publishes it at tens of Hz, the data in between), so there a
+# stamp may lead it by up to max_input_age.
+MAX_STAMP_LEAD = 0.005
 CLOCK_JUMP_TOLERANCE = 0.02            # [s] ROS clock against monotonic, between two ticks
 ENABLE_MIN_ACCEPTED = 5                # consecutive accepted wrenches before ~/enable true
 RINGING_GAIN_SCALE = 0.5               # the first ringing halves the gains, the second stops
@@ -285,8 +288,9 @@ class Supervisor:
         if age > self.limits.max_input_age:
             return STAMP_TOO_OLD, (f'stamp {age:.3f} s old by the node clock '
                                    f'(max_input_age {self.limits.max_input_age} s)')
-        if -age > MAX_STAMP_LEAD:
-            return STAMP_IN_FUTURE, f'stamp {-age:.3f} s ahead of the node clock'
+        lead = self.limits.max_input_age if self.sim_time else MAX_STAMP_LEAD
+        if -age > lead:
+            return STAMP_IN_FUTURE, f'stamp {-age:.3f} s ahead of the node clock (allowed {lead} s)'
         if self.last_stamp is not None and stamp_ns <= self.last_stamp:
             step = (stamp_ns - self.last_stamp) * 1e-9
             return STAMP_NOT_ADVANCING, f'stamp {step:+.9f} s after the last accepted one'

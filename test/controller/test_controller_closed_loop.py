@@ -1,9 +1,10 @@
 """The arm follows the person: the arm-person loop closed through the compliance law.
 
-The person's force comes straight from their spring-damper (closed_loop.ArmPersonLoop), not
-yet through the grasp simulator and the estimator (see closed_loop's docstring). Bounds on
-the settling time and the final tracking error come from the gains (closed_loop.settling_time,
-closed_loop.tracking_error_bound, derived there)."""
+The person's force comes straight from their spring-damper (closed_loop.ArmPersonLoop); the
+whole chain with the grasp simulator and the estimator is test/system/test_closed_loop_sim.
+Bounds on the settling time and the final tracking error come from the gains
+(closed_loop.settling_time, closed_loop.tracking_error_bound, derived there). The person
+starts at rest (the controller is armed only then) and then pulls toward their target."""
 import math
 import threading
 import time
@@ -17,15 +18,15 @@ from compliance_controller.node import twist_vector
 from compliance_controller.safety import Supervisor
 from msg_conventions import names
 from msg_conventions.ros import contract_qos, ns_to_stamp, stamp_to_ns, wrench_msg
-from test.support.closed_loop import ArmPersonLoop, PersonAxis, settling_time, tracking_error_bound
+from test.support.closed_loop import ArmPersonLoop, PersonAxis, run_supervised, settling_time, tracking_error_bound
 from test.support.rosutil import NodeProcess, TestNode
 
 PARAMS = ComplianceParams()   # the defaults the node runs on
 # A relaxed forearm (lateral endpoint stiffness of a few hundred N/m, some damping), pulled
-# 4 cm sideways (8 N, 0.16 m/s asked: inside the 0.2 m/s limit) and turned 0.2 rad
-# (0.8 N m, 0.4 rad/s asked: inside the 0.5 rad/s limit).
-LATERAL = PersonAxis(stiffness=200.0, damping=10.0, target=0.04)
-TWIST = PersonAxis(stiffness=4.0, damping=0.2, target=0.2)
+# 2 cm sideways (8 N, 0.016 m/s asked) and turned 0.04 rad about the grasp (rotational
+# stiffness k r^2 at the 0.25 m lever: 1 N m, 0.03 rad/s asked).
+LATERAL = PersonAxis(stiffness=400.0, damping=10.0, target=0.02)
+TWIST = PersonAxis(stiffness=25.0, damping=0.2, target=0.04)
 PERIOD = 0.01
 # The yaw reaches at most its target, 0.2 rad, which scales the lateral loop by cos(psi).
 COS_MIN = math.cos(TWIST.target)
@@ -66,19 +67,11 @@ def check_settled(times, forces, torques, errors, twists, settle, error_bound):
 
 
 def test_loop_through_the_core_settles_within_the_derived_time_and_bound():
-    settle, error_bound = bounds(transport_delay=PERIOD)   # the arm acts one sample later
-    supervisor = Supervisor(ComplianceLaw(PARAMS))
-    supervisor.set_enabled(True)
-    loop = ArmPersonLoop(LATERAL, TWIST)
-    held = np.zeros(6)   # the arm acts on the twist of the previous sample: one period of delay
-    rows = []
-    for k in range(int((settle.max() + 1.0) / PERIOD)):
-        loop.step(held, PERIOD)
-        wrench = loop.wrench()
-        held = supervisor.on_wrench(wrench, int(k * PERIOD * 1e9), k * PERIOD).twist
-        rows.append((k * PERIOD, wrench[0], wrench[2], *loop.errors(), *held))
-    h = np.array(rows)
-    check_settled(h[:, 0], h[:, 1], h[:, 2], h[:, 3:5], h[:, 5:], settle, error_bound)
+    settle, error_bound = bounds(transport_delay=PERIOD)   # the arm acts on the next tick
+    run = run_supervised(Supervisor(ComplianceLaw(PARAMS)), ArmPersonLoop(LATERAL, TWIST),
+                         settle.max() + 1.0, delay=0.0)
+    check_settled(run.times, run.wrenches[:, 0], run.wrenches[:, 2], run.errors, run.twists,
+                  settle, error_bound)
 
 
 class ArmAndPerson:
@@ -98,6 +91,7 @@ class ArmAndPerson:
         self.twist_subscription = node.create_subscription(TwistStamped, names.TWIST_CMD, self.on_twist,
                                                            contract_qos())
         self.start = self.last = None
+        self.pulling = False      # the person is at rest until the controller is armed
         self.twist_ages: list[float] = []
         self.intervals: list[float] = []
 
@@ -107,7 +101,7 @@ class ArmAndPerson:
             self.twist = twist_vector(msg)
 
     def run(self):
-        self.start = self.last = time.monotonic()
+        self.start = self.last = self.last_step = time.monotonic()
         self.timer = self.tn.node.create_timer(PERIOD, self.tick)
 
     def tick(self):
@@ -115,11 +109,17 @@ class ArmAndPerson:
         with self.lock:
             twist = self.twist.copy()
         self.loop.step(twist, now - self.last)
-        self.intervals.append(now - self.last)
         self.last = now
-        wrench = self.loop.wrench()
+        wrench = self.loop.wrench() if self.pulling else np.zeros(3)
         self.publisher.publish(wrench_msg(ns_to_stamp(time.time_ns()), names.DEFAULT_FRAME, *wrench))
-        self.rows.append((now - self.start, wrench[0], wrench[2], *self.loop.errors(), *twist))
+        if self.pulling:
+            self.intervals.append(now - self.last_step)
+            self.rows.append((now - self.start, wrench[0], wrench[2], *self.loop.errors(), *twist))
+        self.last_step = now
+
+    def pull(self):
+        self.start = time.monotonic()
+        self.pulling = True
 
 
 def test_loop_through_the_node_over_topics_settles_within_the_derived_time_and_bound():
@@ -130,10 +130,16 @@ def test_loop_through_the_node_over_topics_settles_within_the_derived_time_and_b
             sim = ArmAndPerson(tn)
             client = tn.node.create_client(SetBool, 'compliance_controller/enable')
             assert client.wait_for_service(timeout_sec=15.0)
-            future = client.call_async(SetBool.Request(data=True))
-            assert tn.wait_until(future.done, 10.0) and future.result().success
             assert tn.wait_matched(sim.publisher, sim.twist_subscription)
-            sim.run()
+            sim.run()                       # the person at rest: wrenches of zero
+            for _ in range(50):             # armed once the controller accepts the stream
+                future = client.call_async(SetBool.Request(data=True))
+                assert tn.wait_until(future.done, 10.0)
+                if future.result().success:
+                    break
+                tn.wait_until(lambda: False, 0.05)
+            assert future.result().success, future.result().message
+            sim.pull()
             assert tn.wait_until(lambda: bool(sim.rows) and sim.rows[-1][0] > run_for, run_for + 30.0)
             sim.timer.cancel()
             h = np.array(sim.rows)

@@ -4,8 +4,14 @@ import math
 import numpy as np
 import pytest
 
-from compliance_controller.law import (STOP_ANGULAR_DECEL, STOP_LINEAR_DECEL, STOP_TIME, ComplianceLaw,
-                                      ComplianceParams, ParameterError)
+from compliance_controller.law import (
+    STOP_ANGULAR_DECEL,
+    STOP_LINEAR_DECEL,
+    STOP_TIME,
+    ComplianceLaw,
+    ComplianceParams,
+    ParameterError,
+)
 
 DT = 0.01   # the estimator's 100 Hz
 

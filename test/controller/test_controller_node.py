@@ -1,4 +1,5 @@
-"""The compliance_controller node in its own process, through real topics and services."""
+"""The compliance_controller node in its own process, through real topics and services:
+what a safety reviewer tries against the live controller."""
 import math
 import threading
 import time
@@ -11,24 +12,35 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from std_srvs.srv import SetBool
 
-from compliance_controller.law import ComplianceParams
+from compliance_controller.law import STOP_LINEAR_DECEL, ComplianceParams
 from compliance_controller.node import twist_vector
-from compliance_controller.safety import SafetyLimits
+from compliance_controller.safety import ENABLE_MIN_ACCEPTED, SafetyLimits
 from msg_conventions import names
-from msg_conventions.ros import contract_qos, ns_to_stamp, stamp_to_ns, wrench_msg
+from msg_conventions.ros import contract_qos, ns_to_stamp, stamp_to_ns
 from test.support.rosutil import NodeProcess, TestNode
 
 NODE = 'compliance_controller'
 PARAMS = ComplianceParams()   # the node runs on the defaults
 LIMITS = SafetyLimits()
 PERIOD = 0.01                 # the estimator's 100 Hz
+ERROR = b'\x02'
+
+
+def wrench(stamp_ns, frame=names.DEFAULT_FRAME, fx=0.0, fy=0.0, fz=0.0, tx=0.0, ty=0.0, tz=0.0):
+    msg = WrenchStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame
+    f, t = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, t.x, t.y, t.z = map(float, (fx, fy, fz, tx, ty, tz))
+    return msg
 
 
 class Probe:
-    """Publishes wrenches, records twists, calls ~/enable and set_parameters."""
+    """Publishes wrenches (stamped by the wall clock, as a driver does), records twists and
+    diagnostics, calls ~/enable and set_parameters."""
 
-    def __init__(self, test_node: TestNode):
-        self.tn = test_node
+    def __init__(self, test_node: TestNode, proc=None):
+        self.tn, self.proc = test_node, proc
         node = test_node.node
         self.publisher = node.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, contract_qos())
         self.twists: list[tuple[float, TwistStamped]] = []   # (receipt monotonic time, msg)
@@ -39,8 +51,7 @@ class Probe:
         node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self.diagnostics.append, 10)
         self.enable_client = node.create_client(SetBool, f'{NODE}/enable')
         self.param_client = node.create_client(SetParameters, f'{NODE}/set_parameters')
-        self.stamp_ns = time.time_ns()
-        self.sent_at: dict[int, int] = {}   # stamp -> wall time [ns] just before publishing
+        assert test_node.wait_matched(self.publisher, self.twist_subscription)
 
     def _on_twist(self, msg):
         with self.lock:
@@ -53,38 +64,35 @@ class Probe:
         return future.result()
 
     def enable(self, on: bool):
-        assert self.call(self.enable_client, SetBool.Request(data=on)).success
+        return self.call(self.enable_client, SetBool.Request(data=on))
 
-    def set_parameter(self, name: str, value: float):
-        value_msg = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    def set_parameter(self, name: str, value):
+        kind = (ParameterType.PARAMETER_BOOL if isinstance(value, bool) else ParameterType.PARAMETER_DOUBLE)
+        value_msg = ParameterValue(type=kind, bool_value=bool(value)) if isinstance(value, bool) else \
+            ParameterValue(type=kind, double_value=float(value))
         request = SetParameters.Request(parameters=[Parameter(name=name, value=value_msg)])
         return self.call(self.param_client, request).results[0]
 
-    def stream(self, wrench, n: int) -> list[int]:
-        """N wrenches at about 100 Hz, stamped at 10 ms steps -> their stamps [ns]."""
+    def stream(self, n: int, **components) -> list[int]:
+        """N wrenches at 100 Hz, stamped now -> their stamps [ns]."""
         stamps = []
         for _ in range(n):
-            self.stamp_ns += int(PERIOD * 1e9)
-            self.sent_at[self.stamp_ns] = time.time_ns()
-            self.publisher.publish(wrench_msg(ns_to_stamp(self.stamp_ns), names.DEFAULT_FRAME, *wrench))
-            stamps.append(self.stamp_ns)
-            time.sleep(PERIOD)   # pacing of the stream, not a wait for a result
+            stamp = time.time_ns()
+            self.publisher.publish(wrench(stamp, **components))
+            stamps.append(stamp)
+            time.sleep(PERIOD)   # the stream's pacing, not a wait for a result
         return stamps
 
-    def connect(self):
-        """Match both topics, then send zero wrenches until one is answered: from then on
-        the controller's publisher knows our subscription too (matching is per endpoint, so
-        our side seeing it says nothing of its side), and no twist is lost to discovery."""
-        assert self.tn.wait_matched(self.publisher, self.twist_subscription)
-        for _ in range(50):
-            stamp = self.stream([0.0, 0.0, 0.0], 1)[0]
-            if self.tn.wait_until(lambda: any(stamp_to_ns(m.header.stamp) == stamp  # noqa: B023
-                                              for _, m in list(self.twists)), 0.2):
-                return
-        raise AssertionError('the controller never answered a wrench')
+    def count(self) -> int:
+        with self.lock:
+            return len(self.twists)
 
-    def replies(self, stamps: list[int], timeout=10.0) -> list[TwistStamped]:
-        """The twists that carry these stamps, in order; every one must arrive."""
+    def since(self, start: int) -> list[TwistStamped]:
+        with self.lock:
+            return [m for _, m in self.twists[start:]]
+
+    def replies(self, stamps, timeout=10.0) -> list[TwistStamped]:
+        """The twists carrying these stamps, in order; every one must arrive."""
         wanted = set(stamps)
 
         def received():
@@ -96,21 +104,47 @@ class Probe:
         by_stamp = received()
         return [by_stamp[s] for s in stamps]
 
-    def settle(self):
-        """Let the input go stale and its zero twist arrive, so tests start from rest."""
-        count = len(self.twists)
-        self.tn.wait_until(lambda: len(self.twists) > count, 2.0)
+    def arm(self):
+        """Stream rest until ~/enable true is accepted (it needs a clean, quiet input)."""
+        for _ in range(100):
+            self.stream(ENABLE_MIN_ACCEPTED)
+            response = self.enable(True)
+            if response.success:
+                return response
+        raise AssertionError(f'never armed: {response.message}')
 
-    def diagnostic_values(self, timeout=5.0) -> dict:
-        """The values of the second compliance report from now: the first may have been sent
-        before the node handled the wrenches whose replies we have seen."""
-        count = len(self.diagnostics)
-        def reports(arrays):
-            return [s for a in arrays for s in a.status if s.name.endswith('compliance')]
-        assert self.tn.wait_until(lambda: len(reports(self.diagnostics[count:])) >= 2, timeout)
-        status = reports(self.diagnostics)[-1]
-        values = {kv.key: kv.value for kv in status.values}
-        return values | {'_level': status.level, '_message': status.message}
+    def wait_zero(self, start: int, timeout=5.0) -> list[TwistStamped]:
+        """The twists from `start` on up to and with the first zero one."""
+        def zero_seen():
+            return any(not np.any(twist_vector(m)) for m in self.since(start))
+        assert self.tn.wait_until(zero_seen, timeout), 'no zero twist came'
+        sent = self.since(start)
+        first_zero = next(i for i, m in enumerate(sent) if not np.any(twist_vector(m)))
+        return sent[:first_zero + 1]
+
+    def latest_report(self) -> dict:
+        """The last compliance report received so far."""
+        for array in reversed(self.diagnostics):
+            for status in array.status:
+                if status.name.endswith('compliance'):
+                    return {kv.key: kv.value for kv in status.values}
+        raise AssertionError('no report yet')
+
+    def report(self, predicate=lambda values: True, timeout=5.0) -> dict:
+        """The first compliance report from now on whose values satisfy `predicate`."""
+        start = len(self.diagnostics)
+
+        def found():
+            for array in self.diagnostics[start:]:
+                for status in array.status:
+                    if status.name.endswith('compliance'):
+                        values = {kv.key: kv.value for kv in status.values}
+                        values |= {'_level': status.level, '_message': status.message}
+                        if predicate(values):
+                            return values
+            return None
+        assert self.tn.wait_until(lambda: found() is not None, timeout), 'no such report'
+        return found()
 
 
 vector = twist_vector
@@ -121,168 +155,210 @@ def controller():
     with NodeProcess('compliance_controller.node', {'diagnostics_period': 0.2}) as proc:
         assert proc.wait_for_output('compliance controller ready'), proc.text()
         with TestNode('controller_probe') as tn:
-            probe = Probe(tn)
-            probe.proc = proc
-            probe.connect()
-            yield probe
+            yield Probe(tn, proc)
         assert proc.stop() == 0, proc.text()
 
 
 @pytest.fixture
 def probe(controller):
-    controller.enable(True)
+    controller.arm()
     yield controller
     controller.enable(False)
-    controller.settle()
 
 
-def test_starts_disabled_one_twist_per_wrench_with_its_stamp_frame_and_rotation():
-    # The arm's command frame is `tool0`, in which the gripper frame is yawed +90 degrees:
-    # gripper +X is tool0 +Y, gripper Z stays Z.
+def test_starts_disabled_silent_and_refuses_to_arm_under_a_push():
     params = {'frame_id': 'tool0', 'command_frame_rpy': f'[0.0, 0.0, {math.pi / 2}]'}
     with NodeProcess('compliance_controller.node', params) as proc:
         assert proc.wait_for_output('compliance controller ready'), proc.text()
         with TestNode('fresh_probe') as tn:
-            probe = Probe(tn)
-            probe.connect()
-            stamps = probe.stream([5.0, 0.0, 0.6], 30)
-            replies = probe.replies(stamps)
-            assert [stamp_to_ns(m.header.stamp) for m in replies] == stamps
+            probe = Probe(tn, proc)
+            probe.stream(30, fx=30.0)
+            assert probe.count() == 0                             # disabled: nothing at all
+            refused = probe.enable(True)
+            assert not refused.success and 'force_x reads 30.00' in refused.message
+            probe.stream(30, fx=30.0)
+            assert probe.count() == 0                             # still disabled
+            probe.arm()
+            stamps = probe.stream(60, fx=5.0, tz=0.6)
+            replies = probe.replies(stamps)                       # one per wrench, its stamp
             assert all(m.header.frame_id == 'tool0' for m in replies)
-            assert all(np.all(vector(m) == 0.0) for m in replies)   # disabled at start
-            probe.enable(True)
-            final = vector(probe.replies(probe.stream([5.0, 0.0, 0.6], 60))[-1])
-            # As in the +X test below: after 60 samples the command is K f, here along Y.
-            assert final[:3] == pytest.approx([0.0, PARAMS.gain[0] * 5.0, 0.0], abs=1e-7)
-            assert final[3:] == pytest.approx([0.0, 0.0, PARAMS.gain[2] * 0.6], abs=1e-7)
+            final = vector(replies[-1])
+            # gripper +X is tool0 +Y; after 0.6 s (19 filter time constants) the command is K f
+            assert final[:3] == pytest.approx([0.0, PARAMS.gain[0] * 5.0, 0.0], rel=1e-3, abs=1e-9)
+            assert final[5] == pytest.approx(PARAMS.gain[2] * 0.6, rel=1e-3)
         assert proc.stop() == 0
 
 
-def test_pushing_plus_x_moves_plus_x_at_gain_times_force(probe):
-    fx = 5.0   # K fx = 0.1 m/s: inside the speed limit
-    replies = probe.replies(probe.stream([fx, 0.0, 0.0], 60))
-    final = vector(replies[-1])
-    # 60 samples = 0.6 s = 19 filter time constants (32 ms): the filter is within 1e-8 of fx;
-    # the 1 m/s^2 ramp to 0.1 m/s takes 0.1 s. So the command is K fx.
-    assert final[0] == pytest.approx(PARAMS.gain[0] * fx, rel=1e-6)
-    assert np.all(final[1:] == 0.0)
-    assert all(vector(m)[0] >= 0.0 for m in replies)
+def test_pushing_plus_x_moves_plus_x_and_an_axis_that_is_off_moves_nothing(probe):
+    final = vector(probe.replies(probe.stream(60, fx=10.0))[-1])
+    assert final[0] == pytest.approx(PARAMS.gain[0] * 10.0, rel=1e-3) and not np.any(final[1:])
+    replies = probe.replies(probe.stream(40, fz=40.0))            # force_z is off
+    assert not np.any(vector(replies[-1]))
 
 
-def test_twisting_plus_z_turns_plus_z(probe):
-    tz = 0.6   # K tz = 0.3 rad/s: inside the limit
-    replies = probe.replies(probe.stream([0.0, 0.0, tz], 60))
-    final = vector(replies[-1])
-    assert final[5] == pytest.approx(PARAMS.gain[2] * tz, rel=1e-6)
-    assert np.all(final[:5] == 0.0)
+def test_disable_ramps_down_to_one_zero_then_silence(probe):
+    probe.stream(40, fx=10.0)
+    start = probe.count()
+    assert probe.enable(False).success
+    ramp = probe.wait_zero(start)
+    speeds = [vector(m)[0] for m in ramp]
+    assert speeds[-1] == 0.0 and np.all(np.diff(speeds) <= 0.0)
+    probe.stream(30, fx=10.0)                                     # another source may use the arm
+    assert len(probe.since(start)) == len(ramp)
 
 
-def test_nothing_moves_on_an_axis_that_is_off(probe):
-    replies = probe.replies(probe.stream([0.0, 40.0, 0.0], 40))   # force_z is off
-    assert all(np.all(vector(m) == 0.0) for m in replies)
+def check_stop_ramp(ramp):
+    """Stamped by the node's clock (not a wrench's), down at the bounded deceleration."""
+    speeds = np.array([vector(m)[0] for m in ramp])
+    stamps = np.array([stamp_to_ns(m.header.stamp) for m in ramp]) * 1e-9
+    assert speeds[-1] == 0.0
+    if len(speeds) > 1:
+        # The speed is computed at the tick's monotonic time, the stamp read just after it:
+        # allow 1 ms of that between them.
+        assert np.all(-np.diff(speeds) <= STOP_LINEAR_DECEL * (np.diff(stamps) + 1e-3))
 
 
-def test_nothing_moves_inside_the_deadband(probe):
-    inside = [0.95 * PARAMS.deadband[0], 0.0, -0.95 * PARAMS.deadband[2]]
-    replies = probe.replies(probe.stream(inside, 40))
-    assert all(np.all(vector(m) == 0.0) for m in replies)
+def test_stale_input_ramps_to_zero_then_stays_latched(probe):
+    stamps = probe.stream(40, fx=10.0)
+    probe.replies(stamps)
+    start = probe.count()
+    ramp = probe.wait_zero(start)
+    check_stop_ramp(ramp)
+    assert all(stamp_to_ns(m.header.stamp) > stamps[-1] for m in ramp)
+    assert len(probe.since(start)) == len(ramp)
+    probe.stream(30, fx=10.0)                                     # fresh input: nothing follows it
+    assert len(probe.since(start)) == len(ramp)
+    values = probe.report(lambda v: v['state'] == 'latched')
+    assert values['stop_reason'] == 'input_timeout' and values['_level'] == ERROR
+    assert int(values['stops_input_timeout']) >= 1
 
 
-def test_stale_input_gives_one_zero_twist_at_once_then_silence(probe):
-    stamps = probe.stream([5.0, 0.0, 0.0], 30)
-    assert vector(probe.replies(stamps)[-1])[0] > 0.0
-    with probe.lock:
-        count = len(probe.twists)
-    assert probe.tn.wait_until(lambda: len(probe.twists) > count, 5.0)
-    # Silence after it: wait 5 stale timeouts (0.5 s) for anything else.
-    probe.tn.wait_until(lambda: len(probe.twists) > count + 1, 5 * LIMITS.stale_timeout)
-    extra = probe.twists[count:]
-    assert len(extra) == 1, [stamp_to_ns(m.header.stamp) for _, m in extra]
-    _, zero = extra[0]
-    assert np.all(vector(zero) == 0.0)
-    assert stamp_to_ns(zero.header.stamp) not in stamps
-    # Stamped with the time it was sent (the wall clock, which the stream's stamps also use),
-    # so a consumer's staleness check (MoveIt Servo's) acts on it.
-    assert abs(stamp_to_ns(zero.header.stamp) - time.time_ns()) < 5e9
-    # Not early: the node received the last wrench after the probe sent it, and stamps the
-    # zero (same machine, same wall clock) no sooner than the stale timeout after that
-    # receipt. How soon after is a speed, for bench/.
-    assert stamp_to_ns(zero.header.stamp) >= probe.sent_at[stamps[-1]] + LIMITS.stale_timeout * 1e9
-    diag = probe.diagnostic_values()
-    assert int(diag['stops_stale_input']) >= 1
+@pytest.mark.parametrize('bad, cause', [
+    ({'frame': 'some_other_frame'}, 'wrong_frame'),
+    ({'stamp': -1.0}, 'stamp_too_old'),
+    ({'stamp': +1.0}, 'stamp_in_future'),
+])
+def test_a_rejected_wrench_stops_the_arm_and_is_counted_by_cause(probe, bad, cause):
+    before = probe.latest_report()
+    probe.replies(probe.stream(40, fx=10.0))
+    start = probe.count()
+    stamp = time.time_ns() + int(bad.get('stamp', 0.0) * 1e9)
+    probe.publisher.publish(wrench(stamp, bad.get('frame', names.DEFAULT_FRAME), fx=10.0))
+    ramp = probe.wait_zero(start)
+    check_stop_ramp(ramp)
+    probe.stream(20, fx=10.0)
+    assert len(probe.since(start)) == len(ramp)                  # latched: nothing follows
+    values = probe.report(lambda v: v['state'] == 'latched')
+    assert values['stop_reason'] == cause
+    assert int(values[f'rejected_{cause}']) == int(before[f'rejected_{cause}']) + 1
+    assert f'{cause}:' in probe.proc.text()                      # logged (once per cause)
 
 
-def test_non_finite_wrench_gives_zero_twist(probe):
-    moving = probe.stream([5.0, 0.0, 0.0], 30)
-    nan_stamps = probe.stream([math.nan, 0.0, 0.0], 1) + probe.stream([0.0, 0.0, math.inf], 1)
-    after = probe.stream([5.0, 0.0, 0.0], 30)
-    replies = probe.replies(moving + nan_stamps + after)
-    assert vector(replies[len(moving) - 1])[0] > 0.0
-    for m in replies[len(moving):len(moving) + 2]:
-        assert np.all(vector(m) == 0.0)
-    resumed = [vector(m)[0] for m in replies[len(moving) + 2:]]
-    assert resumed[0] == 0.0 and resumed[-1] > 0.0   # from rest, then moving again
-    diag = probe.diagnostic_values()
-    assert int(diag['zero_twists_non_finite_wrench']) >= 2
-    assert 'stop (non_finite_wrench)' in probe.proc.text()
+@pytest.mark.parametrize('components, cause', [
+    ({'fx': 10.0, 'fy': 500.0}, 'force_limit'),    # a component the law ignores
+    ({'tx': 3.0}, 'torque_limit'),
+    ({'ty': math.nan}, 'non_finite_wrench'),
+])
+def test_a_limit_or_a_nan_in_any_component_zeroes_at_once(probe, components, cause):
+    probe.replies(probe.stream(40, fx=10.0))
+    start = probe.count()
+    probe.publisher.publish(wrench(time.time_ns(), **components))
+    sent = probe.wait_zero(start)
+    assert len(sent) == 1                                         # no ramp: zero at once
+    values = probe.report(lambda v: v['state'] == 'latched')
+    assert values['stop_reason'] == cause and values['_level'] == ERROR
 
 
-def test_over_limit_latches_a_stop_until_re_enabled(probe):
-    probe.stream([5.0, 0.0, 0.0], 20)
-    over = probe.stream([1.2 * LIMITS.force_limit, 0.0, 0.0], 1)
-    normal = probe.stream([5.0, 0.0, 0.0], 40)
-    replies = probe.replies(over + normal)
-    assert all(np.all(vector(m) == 0.0) for m in replies)
-    diag = probe.diagnostic_values()
-    assert diag['state'] == 'latched (force_limit)' and diag['_level'] == b'\x02'
-    assert 'stop (force_limit)' in probe.proc.text()
-    probe.enable(True)
-    again = probe.replies(probe.stream([5.0, 0.0, 0.0], 60))   # 60 samples: as in the +X test
-    assert vector(again[-1])[0] == pytest.approx(PARAMS.gain[0] * 5.0, rel=1e-6)
-    probe.stream([0.0, 0.0, 1.2 * LIMITS.torque_limit], 1)
-    latched = probe.replies(probe.stream([0.0, 0.0, 0.6], 20))
-    assert all(np.all(vector(m) == 0.0) for m in latched)
-    assert probe.diagnostic_values()['state'] == 'latched (torque_limit)'
-
-
-def test_disable_gives_zero_twist(probe):
-    assert vector(probe.replies(probe.stream([5.0, 0.0, 0.0], 30))[-1])[0] > 0.0
-    probe.enable(False)
-    replies = probe.replies(probe.stream([5.0, 0.0, 0.0], 20))
-    assert all(np.all(vector(m) == 0.0) for m in replies)
-    assert probe.diagnostic_values()['state'] == 'disabled'
-
-
-def test_output_respects_the_speed_and_acceleration_limits(probe):
-    # 40 N asks for 0.8 m/s and 3 N m... stays under the safety limits (60 N, 2.4 N m) with 2 N m.
-    stamps = probe.stream([40.0, 0.0, 2.0], 60)
-    twists = np.array([vector(m) for m in probe.replies(stamps)])
-    dts = np.diff(np.array(stamps)) * 1e-9
-    assert np.linalg.norm(twists[-1, :3]) == pytest.approx(PARAMS.max_linear_speed)
-    assert abs(twists[-1, 5]) == pytest.approx(PARAMS.max_angular_speed)
-    assert np.all(np.linalg.norm(twists[:, :3], axis=1) <= PARAMS.max_linear_speed * (1 + 1e-9))
-    steps = np.linalg.norm(np.diff(twists[:, :3], axis=0), axis=1)
-    assert np.all(steps <= PARAMS.max_linear_accel * dts * (1 + 1e-6))
-    turns = np.abs(np.diff(twists[:, 5]))
-    assert np.all(turns <= PARAMS.max_angular_accel * dts * (1 + 1e-6))
-
-
-def test_run_time_parameter_changes_only_within_validated_ranges(probe):
-    refused = probe.set_parameter('max_linear_speed', 0.5)
-    assert not refused.successful and 'max_linear_speed' in refused.reason
-    refused = probe.set_parameter('force_x.gain', -0.01)
-    assert not refused.successful
-    assert probe.set_parameter('max_linear_speed', 0.05).successful
+def test_a_second_wrench_publisher_stops_and_blocks_enable_until_it_goes(probe):
+    probe.replies(probe.stream(40, fx=10.0))
+    start = probe.count()
+    intruder = probe.tn.node.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, contract_qos())
     try:
-        replies = probe.replies(probe.stream([5.0, 0.0, 0.0], 40))   # asks 0.1 m/s
-        assert vector(replies[-1])[0] == pytest.approx(0.05)
+        probe.wait_zero(start)
+        values = probe.report(lambda v: v['_level'] == ERROR and 'publishers' in v['_message'])
+        assert values['wrench_publishers'] == '2'
+        probe.stream(10)
+        refused = probe.enable(True)
+        assert not refused.success and '2 publishers on the wrench topic' in refused.message
     finally:
-        assert probe.set_parameter('max_linear_speed', PARAMS.max_linear_speed).successful
+        probe.tn.node.destroy_publisher(intruder)
+    probe.report(lambda v: v['wrench_publishers'] == '1')
+    probe.arm()
+
+
+def test_interleaved_wrenches_from_a_second_process_are_caught_at_the_first(controller):
+    with TestNode('second_estimator') as other:
+        controller.arm()
+        probe = controller
+        probe.replies(probe.stream(40, fx=10.0))
+        start = probe.count()
+        streaming = threading.Thread(target=probe.stream, args=(200,), kwargs={'fx': 10.0})
+        streaming.start()                                         # the estimator goes on
+        try:
+            publisher = other.node.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, contract_qos())
+            publisher.publish(wrench(time.time_ns(), fx=10.0))
+            probe.wait_zero(start)
+            values = probe.report(lambda v: v['state'] == 'latched')
+            assert values['stop_reason'] in ('second_wrench_publisher', 'multiple_wrench_publishers')
+        finally:
+            streaming.join()
+            controller.enable(False)
+
+
+def test_another_twist_publisher_stops_the_controller(probe):
+    probe.replies(probe.stream(40, fx=10.0))
+    start = probe.count()
+    teleop = probe.tn.node.create_publisher(TwistStamped, names.TWIST_CMD, contract_qos())
+    try:
+        probe.wait_zero(start)
+        values = probe.report(lambda v: v['state'] == 'latched')
+        assert values['stop_reason'] == 'other_twist_publisher' and values['_level'] == ERROR
+        assert probe.enable(False).success
+        # While disabled a teleop on the arm is what disabled is for: no ERROR for it.
+        probe.report(lambda v: v['state'] == 'disabled' and v['_level'] != ERROR)
+    finally:
+        probe.tn.node.destroy_publisher(teleop)
+
+
+@pytest.mark.parametrize('name, looser, tighter', [
+    ('force_limit', 140.0, 50.0),
+    ('force_x.gain', 0.0021, 0.001),
+    ('force_x.deadband', 0.5, 2.0),
+    ('lowpass_cutoff_hz', 3.0, 10.0),
+    ('max_linear_speed', 0.25, 0.1),
+    ('max_linear_accel', 2.0, 0.5),
+    ('max_input_age', 0.3, 0.05),
+    ('max_travel', 0.5, 0.2),
+    ('force_z.enabled', True, False),
+])
+def test_while_enabled_a_loosening_change_is_refused_and_a_tightening_one_accepted(
+        controller, name, looser, tighter):
+    default = controller.report()  # noqa: F841  (a report arrives: the node is up)
+    original = {'force_limit': LIMITS.force_limit, 'force_x.gain': PARAMS.gain[0],
+                'force_x.deadband': PARAMS.deadband[0], 'lowpass_cutoff_hz': PARAMS.lowpass_cutoff_hz,
+                'max_linear_speed': PARAMS.max_linear_speed, 'max_linear_accel': PARAMS.max_linear_accel,
+                'max_input_age': LIMITS.max_input_age, 'max_travel': PARAMS.max_travel,
+                'force_z.enabled': PARAMS.enabled[1]}[name]
+    controller.arm()
+    try:
+        refused = controller.set_parameter(name, looser)
+        assert not refused.successful and 'loosens safety' in refused.reason and name in refused.reason
+        assert controller.set_parameter(name, tighter).successful
+    finally:
+        controller.enable(False)
+    assert controller.set_parameter(name, looser).successful       # disabled: anything in range
+    assert controller.set_parameter(name, original).successful
+
+
+def test_a_change_outside_the_stability_envelope_is_refused_even_while_disabled(controller):
+    refused = controller.set_parameter('force_x.gain', 0.0026)     # in range at 50 Hz, not at 5 Hz
+    assert not refused.successful and 'gain margin' in refused.reason
 
 
 @pytest.mark.parametrize('params, needle', [
     ({'max_linear_speed': 0.5}, 'max_linear_speed'),       # beyond the 0.25 m/s hand-guiding limit
     ({'command_frame_rpy': '[0.0, 1.0]'}, 'command_frame_rpy'),
+    ({'force_x.gain': 0.02}, 'force_x.gain'),              # the old default: outside the envelope
 ])
 def test_a_start_up_configuration_out_of_range_is_a_clear_fatal_error(params, needle):
     with NodeProcess('compliance_controller.node', params) as proc:

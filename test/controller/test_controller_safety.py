@@ -6,14 +6,30 @@ import math
 import numpy as np
 import pytest
 
-from compliance_controller.law import (STOP_ANGULAR_DECEL, STOP_LINEAR_DECEL, STOP_TIME, ComplianceLaw,
-                                       ComplianceParams)
-from compliance_controller.safety import (CLOCK_JUMP, DISABLED, ENABLE_MIN_ACCEPTED, FORCE_LIMIT,
-                                          INPUT_TIMEOUT, LATCHED, MAX_STAMP_LEAD, NON_FINITE, RUNNING,
-                                          SECOND_PUBLISHER, STAMP_IN_FUTURE, STAMP_NOT_ADVANCING,
-                                          STAMP_TOO_OLD, STOPPING, TORQUE_LIMIT, TWIST_PUBLISHERS,
-                                          WRENCH_PUBLISHERS, WRONG_FRAME, SafetyLimits, Supervisor,
-                                          loosening)
+from compliance_controller.law import STOP_ANGULAR_DECEL, STOP_LINEAR_DECEL, STOP_TIME, ComplianceLaw, ComplianceParams
+from compliance_controller.safety import (
+    CLOCK_JUMP,
+    DISABLED,
+    ENABLE_MIN_ACCEPTED,
+    FORCE_LIMIT,
+    INPUT_TIMEOUT,
+    LATCHED,
+    MAX_STAMP_LEAD,
+    NON_FINITE,
+    RUNNING,
+    SECOND_PUBLISHER,
+    STAMP_IN_FUTURE,
+    STAMP_NOT_ADVANCING,
+    STAMP_TOO_OLD,
+    STOPPING,
+    TORQUE_LIMIT,
+    TWIST_PUBLISHERS,
+    WRENCH_PUBLISHERS,
+    WRONG_FRAME,
+    SafetyLimits,
+    Supervisor,
+    loosening,
+)
 
 DT = 0.01
 EPOCH_NS = 1_765_000_000 * 10**9
