@@ -216,8 +216,8 @@ class ComplianceControllerNode(Node):
             self.health.log_first(cause, f'{cause}: {detail}')
         sv.events.clear()
         if sv.state != self._state:
-            self._state = sv.state
-            if sv.state in (STOPPING, LATCHED) and sv.stop_reason in FAULTS:
+            was_running, self._state = self._state == RUNNING, sv.state
+            if was_running and sv.stop_reason in FAULTS:
                 how = 'zero at once' if sv.stop_reason in IMMEDIATE else 'ramping to zero'
                 self.get_logger().error(f'stop ({sv.stop_reason}): {how}; latched until ~/enable true')
             self.health.publish()

@@ -3,17 +3,25 @@ forearm whose person pulls toward a target with a spring-damper arm of their own
 force_estimator and compliance_controller nodes close the loop over real topics; a simulated
 arm integrates twist_cmd into the gripper's pose.
 
-The loop runs in lock-step on the simulator's clock: each sample's joint_states goes out,
-the twist with that sample's stamp comes back, and the arm holds it for one period. So the
-wrench-to-arm delay is one period whatever the machine's load, and the bounds are the
-first-order loop's of test.support.closed_loop, with the person's spring in series
-with the grasp's own stiffness (the forearm also moves inside the grasp):
-k_eff = k_p k_g / (k_p + k_g). The simulator runs without friction and noise, where the
-analytical estimate is the limb's wrench exactly (test_sim_*), so the bounds need no
-allowance for estimation error.
+The samples go out in real time at 100 Hz, stamped when taken (the controller judges stamps
+by the clock and steps its law by receipt time, so the loop cannot run faster or slower than
+real time); each sample's twist, with its stamp, comes back before the next and the arm holds
+it for one period. So the wrench-to-arm delay is one period, and the bounds are the
+first-order loop's of test.support.closed_loop, with the person's spring in series with the
+grasp's own stiffness (the forearm also moves inside the grasp): k_eff = k_p k_g / (k_p + k_g).
+The controller's max_input_age is 0.5 s here: the test proves the loop, not this shared 2-core
+machine's worst scheduling delay (a 150 ms hiccup was seen under load). The simulator runs
+without friction and noise, where the analytical estimate is the limb's
+wrench exactly (test_sim_*), so the bounds need no allowance for estimation error.
+
+The person is at rest while the controller is armed (it refuses to arm under a push), then
+pulls sideways. Only the lateral axis: this grasp's own yaw stiffness (about 1 N·m/rad) in
+series makes the yaw loop's time constant, at the torque gain the stability envelope allows,
+half a minute; the yaw loop is tested against stiffer people in test/controller.
 """
 import dataclasses
 import math
+import time
 
 import numpy as np
 from geometry_msgs.msg import TwistStamped
@@ -32,12 +40,10 @@ from test.support.rosutil import NodeProcess, TestNode
 FOUR = load_description('taislab_4f_compliant')
 PARAMS = ComplianceParams()
 PERIOD = 0.01
-START_NS = 1_700_000_000 * 10**9
-# A relaxed forearm pulled 4 cm sideways (8 N: 0.16 m/s asked, inside the 0.2 m/s limit)
-# and turned 0.3 rad (0.3 N·m at first, within what four frictionless pads hold about Z;
-# the grasp's own yaw compliance in series halves what the gripper feels).
+# A relaxed forearm pulled 4 cm sideways (8 N at first, 6 N through the grasp in series:
+# 0.012 m/s asked), not turned.
 LATERAL = PersonAxis(stiffness=200.0, damping=10.0, target=0.04)
-TWIST = PersonAxis(stiffness=1.0, damping=0.2, target=0.3)
+TWIST = PersonAxis(stiffness=1.0, damping=0.2, target=0.0)
 
 
 def grasp_stiffness() -> tuple[float, float]:
@@ -65,8 +71,11 @@ class ArmPersonGrasp:
 
     def __init__(self):
         self.x = self.yaw = self.vx = self.wz = 0.0
+        self.pulling = False      # at rest (the target where the forearm is) until then
 
     def offset(self):
+        if not self.pulling:
+            return np.zeros(3)
         return np.array([self.x - LATERAL.target, 0.0, self.yaw - TWIST.target])
 
     def damping_wrench(self):
@@ -110,7 +119,7 @@ def test_the_arm_follows_the_person_through_the_estimator():
     layout_names = list(names.joint_names(4))
     rows = []
     with NodeProcess('force_estimator.node') as estimator, \
-            NodeProcess('compliance_controller.node', {'stale_timeout': 0.5}) as controller, \
+            NodeProcess('compliance_controller.node', {'max_input_age': 0.5}) as controller, \
             TestNode('arm_person_grasp') as tn:
         assert estimator.wait_for_output('estimating the interaction wrench'), estimator.text()
         assert controller.wait_for_output('compliance controller ready'), controller.text()
@@ -122,38 +131,44 @@ def test_the_arm_follows_the_person_through_the_estimator():
         assert tn.wait_matched(publisher, twist_subscription)
         enable = tn.node.create_client(SetBool, 'compliance_controller/enable')
         assert enable.wait_for_service(timeout_sec=15.0)
-        future = enable.call_async(SetBool.Request(data=True))
-        assert tn.wait_until(future.done, 10.0) and future.result().success
-        # Handshake through the whole chain: an open hand (a zero wrench, answered by a zero
-        # twist that leaves the controller's filter at rest) until its twist comes back: then
-        # the estimator's and the controller's endpoints have matched too. Retried within
-        # the stale timeout, and the run follows at once, so the input never goes stale.
-        first = sim.step(0.0, human_wrench=arm.damping_wrench(), gripper_pose_offset=arm.offset())  # the slow solve
-        open_hand = JointState(name=layout_names, position=[0.0] * len(layout_names))
-        for attempt in range(100):
-            open_hand.header.stamp = ns_to_stamp(START_NS - 10 ** 9 + attempt)
-            publisher.publish(open_hand)
-            if tn.wait_until(lambda a=attempt: START_NS - 10 ** 9 + a in twists, 0.2):
-                break
-        answer = twists.pop(START_NS - 10 ** 9 + attempt, None)
-        assert answer is not None and not np.any(answer), 'the chain never answered, or not at rest'
-        for k in range(int((settle.max() + 1.0) / PERIOD)):
-            s = first if k == 0 else sim.step(k * PERIOD, human_wrench=arm.damping_wrench(),
-                                              gripper_pose_offset=arm.offset())
-            force, torque = arm.person(s.limb_displacement)
-            stamp = START_NS + k * int(PERIOD * 1e9)
+        assert tn.wait_matched(publisher, twist_subscription)
+        start = time.monotonic()
+        k = 0
+
+        def sample():
+            """The next sample, at its time (pacing, not waiting for a result) -> its stamp."""
+            nonlocal k
+            time.sleep(max(0.0, start + k * PERIOD - time.monotonic()))
+            s = sim.step(k * PERIOD, human_wrench=arm.damping_wrench(), gripper_pose_offset=arm.offset())
+            stamp = time.time_ns()
             msg = JointState(name=layout_names, position=s.joints.reshape(-1).tolist())
             msg.header.stamp = ns_to_stamp(stamp)
             publisher.publish(msg)
-            assert tn.wait_until(lambda: stamp in twists, 5.0), f'no twist for sample {k}'
+            k += 1
+            return s, stamp
+        future = None
+        for _ in range(1000):               # at rest until the controller takes the arm
+            sample()
+            if future is None or future.done():
+                if future is not None and future.result().success:
+                    break
+                future = enable.call_async(SetBool.Request(data=True))
+        assert future.done() and future.result().success, future.result()
+        arm.pulling = True
+        first = k
+        for _ in range(int((settle.max() + 1.0) / PERIOD)):
+            s, stamp = sample()
+            force, torque = arm.person(s.limb_displacement)
+            assert tn.wait_until(lambda: stamp in twists, 5.0), f'no twist for sample {k}'  # noqa: B023
             twist = twists.pop(stamp)
             arm.hold(twist, PERIOD)
-            rows.append((k * PERIOD, force, torque, LATERAL.target - arm.x, TWIST.target - arm.yaw, *twist))
+            rows.append(((k - 1 - first) * PERIOD, force, torque, LATERAL.target - arm.x,
+                         TWIST.target - arm.yaw, *twist))
         assert controller.stop() == 0 and estimator.stop() == 0
     assert 'stop (' not in controller.text()        # no safety stop on the way
     h = np.array(rows)
     times, forces, torques, errors, commanded = h[:, 0], h[:, 1], h[:, 2], h[:, 3:5], h[:, 5:]
-    assert abs(forces[0]) > PARAMS.deadband[0] and abs(torques[0]) > PARAMS.deadband[2]
+    assert abs(forces[0]) > PARAMS.deadband[0]
     for axis, measured, deadband in ((0, forces, PARAMS.deadband[0]), (1, torques, PARAMS.deadband[2])):
         after = times >= settle[axis]
         assert after.sum() > 50
