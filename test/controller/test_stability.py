@@ -94,7 +94,7 @@ def outside(stiffness, delay, start_force):
 
 @pytest.mark.parametrize('stiffness, delay, start_force', [
     (15000.0, 0.05, 20.0),     # margin 0.73: rings at 3 Hz; halved, 1.46: settles
-    (3000.0, 0.30, 20.0),      # margin 0.84 with a 0.3 s delay: rings slowly (0.6 Hz) and grows
+    (3000.0, 0.30, 20.0),      # margin 0.79 with a 0.3 s delay: rings slowly (0.7 Hz) and grows
 ])
 def test_outside_the_envelope_the_ringing_monitor_halves_the_gains_and_the_loop_settles(
         stiffness, delay, start_force):
@@ -107,7 +107,9 @@ def test_outside_the_envelope_the_ringing_monitor_halves_the_gains_and_the_loop_
 
 
 def test_outside_the_envelope_a_ringing_that_goes_on_after_halving_stops_the_arm():
-    supervisor, run = outside(8000.0, 0.15, 5.0)   # margin 0.38, halved 0.76: still rings
+    # Margin 0.55, halved 1.1: barely stable in the linear model; the acceleration limit's lag
+    # and the harness's extra tick of delay keep it ringing.
+    supervisor, run = outside(8000.0, 0.15, 5.0)
     lowered = int(np.argmax(run.gain_scales < 1.0))
     assert supervisor.stop_reason == OSCILLATION and supervisor.faults.total() == 1
     stopped = run.states.index(LATCHED)
