@@ -24,6 +24,7 @@ setup(
         (f'share/{PACKAGE}/config/servo', glob('config/servo/*.yaml')),
         (f'share/{PACKAGE}/urdf', glob('urdf/*.xacro')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
+        (f'share/{PACKAGE}/config/sros2', glob('config/sros2/*.xml')),
         (f'share/{PACKAGE}/models', glob('models/*.npz')),
         (f'share/{PACKAGE}/firmware/phri_frame', glob('firmware/phri_frame/*.[ch]')),
     ],

@@ -18,6 +18,14 @@ from .learned import ModelFileError, load_model
 METHODS = ('analytical', 'learned', 'hybrid')
 # Why a sample is dropped (the counters' keys in /diagnostics and in the tools' reports).
 NON_FINITE, OUT_OF_RANGE, NON_FINITE_ESTIMATE = 'non_finite', 'out_of_range', 'non_finite_estimate'
+# ~/tare refuses a grasp that is not still: the peak-to-peak of the estimate over the tare
+# window beyond this (Fx, Fz [N], Tz [N m]). In the real recordings, during grasps, ten
+# samples spread 0.3 N, 0.2 N and 0.014 N m (medians): about three times that.
+TARE_MAX_SPREAD = np.array([1.0, 1.0, 0.05])
+# ... and an offset beyond this: a tare under a push would move the zero, and with it every
+# force limit downstream, by the push (the controller's 60 N stop would become 100 N raw
+# after a tare under 40 N). Within it, a limit moves by at most 10 N / 0.5 N m.
+TARE_MAX_OFFSET = np.array([10.0, 10.0, 0.5])
 
 
 class EstimatorError(ValueError):
@@ -120,8 +128,9 @@ def make_model(description: GripperDescription, method: str, model_path: str = '
 class WrenchEstimator:
     """Validates samples, estimates their wrench and applies the tare offset."""
 
-    def __init__(self, model: WrenchModel, tare_window: int = 10):
+    def __init__(self, model: WrenchModel, tare_window: int = 10, contact_threshold: float | None = None):
         self.model = model
+        self.contact_threshold = contact_threshold   # [rad] of the distal joint; None: unknown
         self.stream = model.stream()
         self.offset = np.zeros(3)
         self.dropped: Counter = Counter()
@@ -201,11 +210,39 @@ class WrenchEstimator:
     def reject(self, cause: str, count: int = 1):
         self.dropped[cause] += count
 
-    def tare(self) -> np.ndarray:
+    def grasping(self, joints) -> bool:
+        """Whether any finger touches the limb (its distal joint at or past the contact
+        threshold); True when the model does not read the distal joint (cannot tell)."""
+        if self.contact_threshold is None or 'distal' not in self.joint_roles:
+            return True
+        distal = np.asarray(joints, float)[:, self.joint_roles.index('distal')]
+        return bool(np.any(distal >= self.contact_threshold))
+
+    def tare(self, grasping: bool = True) -> np.ndarray:
         """The present grasp becomes the zero: the mean of the latest estimates is the new
-        offset, whatever the method. (A learned model also takes its own grasp reference
-        for its features, automatically, when a grasp closes: see `features`.)"""
+        offset, whatever the method (a learned model also takes its own grasp reference for
+        its features, automatically, when a grasp closes: see `features`). Refused, with
+        the reason, with the hand open, before the window is full, when the grasp is not still
+        (TARE_MAX_SPREAD) or when the offset would exceed TARE_MAX_OFFSET."""
         if not self._recent:
             raise EstimatorError('no sample estimated yet: nothing to tare against')
-        self.offset = np.mean(self._recent, axis=0)
+        if not grasping:
+            raise EstimatorError('refused: the hand is open (no finger touches the limb): nothing to tare')
+        if len(self._recent) < self._recent.maxlen:
+            raise EstimatorError(f'refused: {len(self._recent)} of the {self._recent.maxlen} samples '
+                                 'of the tare window so far')
+        window = np.array(self._recent)
+        spread = np.ptp(window, axis=0)
+        if np.any(spread > TARE_MAX_SPREAD):
+            raise EstimatorError(
+                f'refused: the grasp is not still (spread Fx {spread[0]:.2f} N, Fz {spread[1]:.2f} N, '
+                f'Tz {spread[2]:.3f} N·m over the window; at most {TARE_MAX_SPREAD[0]:g} N, '
+                f'{TARE_MAX_SPREAD[1]:g} N, {TARE_MAX_SPREAD[2]:g} N·m)')
+        offset = window.mean(axis=0)
+        if np.any(np.abs(offset) > TARE_MAX_OFFSET):
+            raise EstimatorError(
+                f'refused: the offset (Fx {offset[0]:.1f} N, Fz {offset[1]:.1f} N, Tz {offset[2]:.2f} N·m) '
+                f'exceeds {TARE_MAX_OFFSET[0]:g} N / {TARE_MAX_OFFSET[2]:g} N·m: a tare under a push '
+                'would shift every force limit by it')
+        self.offset = offset
         return self.offset

@@ -12,6 +12,7 @@ from std_srvs.srv import Trigger
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
 from msg_conventions.contact import contact_effort
+from msg_conventions.frozen import FrozenSignal
 from msg_conventions.joints import JointError, JointLayout
 from msg_conventions.pairing import StampPairer
 from msg_conventions.ros import (
@@ -55,7 +56,12 @@ class ForceEstimatorNode(Node):
         self.method = param('method')
         self.frame_id = param('frame_id')
         self.estimator = WrenchEstimator(
-            make_model(self.description, self.method, param('model_path')), param('tare_window'))
+            make_model(self.description, self.method, param('model_path')), param('tare_window'),
+            contact_threshold=self.description.contact_threshold)
+        # A stuck sensor (msg_conventions.frozen): nothing is estimated from a grasp whose
+        # joints stay bit-identical (an open hand estimates zero and moves nothing anyway).
+        self.frozen = FrozenSignal()
+        self._grasping = False
         self.layout = JointLayout(self.description.n_fingers, self.estimator.joint_roles)
         self.actuator_layout = JointLayout(self.description.n_fingers, ('actuator',))
 
@@ -105,6 +111,11 @@ class ForceEstimatorNode(Node):
         self._last_sample_time = time.monotonic()
         try:
             sample = self.layout.positions(msg.name, msg.position)
+            self._grasping = self.estimator.grasping(sample)
+            if self.frozen.update(msg.position, stamp_to_ns(msg.header.stamp) * 1e-9) and self._grasping:
+                self.drop('frozen_joints', f'joint values bit-identical for {self.frozen.held_for:.2f} s '
+                          'in a grasp: a stuck sensor; nothing estimated from it')
+                return
             actuators = () if current is None else (
                 self.actuator_layout.actuator_values(current.name, current.effort),
                 self.actuator_layout.actuator_values(pwm.name, pwm.effort))
@@ -133,7 +144,7 @@ class ForceEstimatorNode(Node):
 
     def on_tare(self, request, response):
         try:
-            offset = self.estimator.tare()
+            offset = self.estimator.tare(self._grasping)
         except EstimatorError as exc:
             response.success, response.message = False, str(exc)
             return response

@@ -23,6 +23,7 @@ import serial
 
 from .backend import Sample
 from .protocols.drops import BENIGN
+from .stamps import CLOCK_WENT_BACK, StampGuard
 
 # Link states, as diagnostics show them.
 WAITING = 'waiting_for_port'
@@ -62,7 +63,7 @@ class SerialLink:
         self._write_lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._last_stamp = 0
+        self.stamps = StampGuard()
         self._final, self._final_sent = None, False
         self._open_error_logged = ''
 
@@ -196,8 +197,11 @@ class SerialLink:
         self.bytes_received += len(data)
         for decoded in self.parser.feed(data):
             trailing = len(data) - decoded.end_offset + decoded.n_bytes
-            stamp = max(int(read_ns - trailing * self.byte_ns), self._last_stamp + 1)
-            self._last_stamp = stamp
+            stamp = self.stamps.stamp(int(read_ns - trailing * self.byte_ns), read_ns)
+            if stamp is None:
+                self.parser.drops.drop(CLOCK_WENT_BACK, 'the clock reads no later than the last '
+                                       'sample: it stepped back; sample not published')
+                continue
             self.samples += 1
             sample = Sample(stamp, decoded.joints, decoded.current, decoded.pwm, decoded.device_time)
             try:

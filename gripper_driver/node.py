@@ -53,6 +53,7 @@ from std_srvs.srv import SetBool
 
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
+from msg_conventions.frozen import FrozenSignal
 from msg_conventions.ros import (
     Health,
     RateMeter,
@@ -126,6 +127,8 @@ class GripperDriverNode(LifecycleNode):
         self.description = None
         self.published = 0
         self.dropped: dict[str, int] = {}
+        self.frozen = FrozenSignal()      # a stuck sensor: bit-identical joints (msg_conventions.frozen)
+        self.frozen_samples = 0
         self.last_error = ''
         self._last_sample_time = None
         self._rate = RateMeter()
@@ -204,6 +207,7 @@ class GripperDriverNode(LifecycleNode):
         result = super().on_activate(state)          # the lifecycle publishers
         with self._streaming_lock:
             self.velocity = self.new_velocity_filter()   # no velocity across the pause
+            self.frozen.reset()
             self._streaming = True
         self.state = 'active'
         return result
@@ -266,6 +270,10 @@ class GripperDriverNode(LifecycleNode):
         if why:
             self.drop('out_of_range', why)
             return
+        if self.frozen.update(joints, sample.stamp_ns * 1e-9):
+            self.frozen_samples += 1
+            self.health.log_first('frozen_sensor', f'frozen sensor: joint values bit-identical for '
+                                  f'{self.frozen.held_for:.1f} s while streaming (reported as ERROR)')
         t = sample.device_time if sample.device_time is not None else sample.stamp_ns * 1e-9
         velocity = self.velocity.update(t, joints)
         stamp = ns_to_stamp(sample.stamp_ns)
@@ -334,6 +342,10 @@ class GripperDriverNode(LifecycleNode):
                 summary = f'{summary}; no sample for {"ever" if age is None else f"{age:.1f} s"}'
             values['seconds_since_last_sample'] = 'never' if age is None else f'{age:.3f}'
             values.update(backend_values)
+            if self.state == 'active' and self.frozen.frozen:
+                level = ERROR
+                summary = f'{summary}; frozen sensor: joint values bit-identical for {self.frozen.held_for:.1f} s'
+            values['frozen_samples'] = self.frozen_samples
         values.update({f'dropped_{cause}': n for cause, n in sorted(dict(self.dropped).items())})
         if self.grip_gate is not None:
             values.update({'grip_cmd_accepted': self.grip_gate.accepted, 'grip_cmd_bounded': self.grip_gate.bounded})

@@ -39,6 +39,7 @@ class SerialBackend:
         self._link_options = dict(link_options, **({'now_ns': now_ns} if now_ns else {}))
         self.link: SerialLink | None = None
         self._faults_reported = 0
+        self._went_back_reported = 0
 
     def _command(self, close: bool) -> tuple[bytes, str]:
         grasp = self.grasp
@@ -101,8 +102,15 @@ class SerialBackend:
             'last_link_error': link.last_error, 'last_parse_error': parser.drops.last_error,
         }
         values.update({f'dropped_{cause}': n for cause, n in sorted(dict(parser.dropped).items())})
+        values['stamps_clamped'] = link.stamps.clamped
         if link.state != CONNECTED:
             return ERROR, f'link {link.state}: {link.last_error}', values
+        went_back, self._went_back_reported = (link.stamps.clock_went_back - self._went_back_reported,
+                                               link.stamps.clock_went_back)
+        if went_back:
+            self._faults_reported = parser.drops.faults
+            return ERROR, (f'the clock went back: {went_back} samples not published since the last '
+                           'report (their stamps would have to be invented)'), values
         faults, self._faults_reported = parser.drops.faults - self._faults_reported, parser.drops.faults
         if faults:
             return WARN, f'connected; {faults} corrupt or lost samples since the last report', values

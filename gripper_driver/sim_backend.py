@@ -15,6 +15,7 @@ import time
 from .backend import ERROR, OK, WARN, BackendError, Sample
 from .sim import PROFILES, GraspSimulator, Profile, Realism, SimulationError
 from .sim.simulator import GRIPPER_SETUP
+from .stamps import StampGuard
 
 # The simulator's servo calibration: its closed grasp, 0.18 N·m (the torque the recordings'
 # actuator angles imply, docs/simulator.md), is what the driver's default grasp commands,
@@ -57,6 +58,8 @@ class SimBackend:
         self.late_steps = 0
         self.failures = 0
         self.last_error = ''
+        self.stamps = StampGuard()
+        self._went_back_reported = 0
 
     def start(self, on_sample):
         self.thread = threading.Thread(target=self._run, args=(on_sample,), daemon=True,
@@ -76,8 +79,11 @@ class SimBackend:
                 if self.failures == 1 and self.logger:
                     self.logger.error(f'simulated grasp lost: {exc}')
             else:
-                on_sample(Sample(self.now_ns(), s.joints, s.current, s.pwm, device_time=t,
-                                 true_wrench=s.true_wrench, true_limb_pose=s.limb_displacement))
+                now = self.now_ns()
+                stamp = self.stamps.stamp(now, now)
+                if stamp is not None:        # None: the clock went back (stamps.py)
+                    on_sample(Sample(stamp, s.joints, s.current, s.pwm, device_time=t,
+                                     true_wrench=s.true_wrench, true_limb_pose=s.limb_displacement))
             self.steps += 1
             next_time += self.period
             delay = next_time - time.monotonic()
@@ -114,11 +120,17 @@ class SimBackend:
         level = ERROR if self.failures else (WARN if self.late_steps else OK)
         summary = (f'simulating {self.profile.name} ({self.realism.label()}) at '
                    f'{1 / self.period:.0f} Hz' + (f'; {self.last_error}' if self.failures else ''))
+        went_back, self._went_back_reported = (self.stamps.clock_went_back - self._went_back_reported,
+                                               self.stamps.clock_went_back)
+        if went_back:
+            level, summary = ERROR, (f'{summary}; the clock went back: {went_back} samples not '
+                                     'published since the last report')
         return level, summary, {
             'sim_profile': self.profile.name, 'sim_realism': self.realism.label(),
             'sim_time': f'{self.steps * self.period:.2f}', 'sim_grasp_closed': str(self.sim.closed),
             'sim_torque_limit': ' '.join(f'{v:.3f}' for v in self.sim.torque_limit),
             'sim_late_resyncs': str(self.late_steps), 'sim_failures': str(self.failures),
+            'dropped_clock_went_back': str(self.stamps.clock_went_back),
         }
 
 

@@ -1,0 +1,343 @@
+"""Fault injection into the live nodes: each fault of docs/safety.md, its reaction time.
+
+The compliance_controller runs in its own process on the defaults; this process is the
+estimator (interaction_wrench at 100 Hz, stamped now) and the arm (it records twist_cmd).
+For each fault: arm the controller as a person would (a quiet stream, ~/enable), push with
+40 N for 0.5 s (0.08 m/s), inject the fault, and record, from the moment of injection: the
+first stop twist (stamped by the node, not a wrench's), the zero twist, how many law
+commands still followed, whether anything came after the zero, and the stop reason the
+controller reports. The frozen sensor goes through a force_estimator process: this process
+publishes joint_states of a grasp that moves, then stays bit-identical. The clock steps go
+to a controller under use_sim_time, whose /clock this process steps (the system clock of a
+shared machine is not a test's to step); the system-clock case is the supervisor's, with
+exact clocks, in test_controller_safety.
+
+    python -m bench.faults      -> bench/results/faults.md
+"""
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+from compliance_controller.safety import ENABLE_MIN_ACCEPTED
+from msg_conventions.frozen import FROZEN_AFTER
+
+from .common import REPO, write_results
+
+PERIOD = 0.01
+PUSH = 40.0          # [N]: 0.08 m/s at the default gain
+REPEATS = 3
+
+
+def start(module, *params):
+    env = dict(os.environ, PYTHONPATH=str(REPO), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    args = [sys.executable, '-m', module, '--ros-args', '-r', '__ns:=/gripper']
+    for p in params:
+        args += ['-p', p]
+    return subprocess.Popen(args, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+class Bench:
+    def __init__(self, sim_time=False):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import TwistStamped, WrenchStamped
+        from rclpy.executors import SingleThreadedExecutor
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+        from std_srvs.srv import SetBool
+
+        from msg_conventions import names
+        from msg_conventions.ros import contract_qos
+        self.rclpy, self.names, self.SetBool = rclpy, names, SetBool
+        self.WrenchStamped, self.TwistStamped, self.JointState, self.Clock = (
+            WrenchStamped, TwistStamped, JointState, Clock)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('fault_bench', namespace='/gripper', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.twists = []          # (monotonic receipt, msg)
+        self.status = {}
+        self.lock = threading.Lock()
+        qos = contract_qos()
+        self.publisher = self.node.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, qos)
+        self.joints = self.node.create_publisher(JointState, names.JOINT_STATES, qos)
+        self.clock = self.node.create_publisher(Clock, '/clock', 10)
+        self.node.create_subscription(TwistStamped, names.TWIST_CMD, self._on_twist, qos)
+        self.node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self._on_diag, 10)
+        self.enable_client = self.node.create_client(SetBool, 'compliance_controller/enable')
+        self.sim_ns = 1_000 * 10**9 if sim_time else None
+        threading.Thread(target=self.executor.spin, daemon=True).start()
+
+    def _on_twist(self, msg):
+        with self.lock:
+            self.twists.append((time.monotonic(), msg))
+
+    def _on_diag(self, msg):
+        for s in msg.status:
+            if s.name.endswith('compliance'):
+                self.status = {kv.key: kv.value for kv in s.values}
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+    def now_ns(self):
+        if self.sim_ns is None:
+            return time.time_ns()
+        self.sim_ns += int(PERIOD * 1e9)
+        self.clock.publish(self.Clock(clock=self.stamp(self.sim_ns)))
+        return self.sim_ns
+
+    def stamp(self, ns):
+        from msg_conventions.ros import ns_to_stamp
+        return ns_to_stamp(ns)
+
+    def wrench(self, stamp_ns, frame='gripper_link', fx=0.0, fy=0.0, tx=0.0, publisher=None):
+        msg = self.WrenchStamped()
+        msg.header.stamp, msg.header.frame_id = self.stamp(stamp_ns), frame
+        msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.x = float(fx), float(fy), float(tx)
+        (publisher or self.publisher).publish(msg)
+
+    def stream(self, n, **components):
+        for _ in range(n):
+            self.wrench(self.now_ns(), **components)
+            time.sleep(PERIOD)
+
+    def wait_ready(self):
+        assert self.enable_client.wait_for_service(timeout_sec=30.0), 'the controller did not come up'
+        while self.publisher.get_subscription_count() == 0:
+            time.sleep(0.01)
+
+    def enable(self, on):
+        future = self.enable_client.call_async(self.SetBool.Request(data=on))
+        while not future.done():
+            time.sleep(0.001)
+        return future.result()
+
+    def arm(self):
+        for _ in range(100):
+            self.stream(ENABLE_MIN_ACCEPTED)
+            if self.enable(True).success:
+                return
+        raise RuntimeError('the controller never armed')
+
+    def since(self, mark):
+        with self.lock:
+            return list(self.twists[mark:])
+
+
+def reaction(bench, mark, injected, settle=0.6):
+    """(first stop twist, zero twist [ms after injection], law commands after it, twists after
+    the zero) from the twists received since `mark`."""
+    from compliance_controller.node import twist_vector
+    time.sleep(settle)
+    received = bench.since(mark)
+    sent_ns = bench.injected_ns
+    stops = [(t, m) for t, m in received if (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) not in bench.sent]
+    zeros = [i for i, (t, m) in enumerate(received) if not np.any(twist_vector(m))]
+    followed = sum(1 for t, m in received if (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) in bench.sent
+                   and m.header.stamp.sec * 10**9 + m.header.stamp.nanosec >= sent_ns)
+    first_stop = (stops[0][0] - injected) * 1e3 if stops else float('nan')
+    zero_at = (received[zeros[0]][0] - injected) * 1e3 if zeros else float('nan')
+    after_zero = len(received) - zeros[0] - 1 if zeros else -1
+    return first_stop, zero_at, followed, after_zero
+
+
+def run_controller_faults():
+    proc = start('compliance_controller.node', 'diagnostics_period:=0.2')
+    bench = Bench()
+    rows = []
+    try:
+        bench.wait_ready()
+        faults = {
+            'input stops (estimator dead)': lambda: None,
+            'frame_id some_other_frame': lambda: bench.wrench(time.time_ns(), 'some_other_frame', fx=PUSH),
+            'stamp 1 s old': lambda: bench.wrench(time.time_ns() - 10**9, fx=PUSH),
+            'stamp 1 s ahead': lambda: bench.wrench(time.time_ns() + 10**9, fx=PUSH),
+            'stamp repeated': lambda: bench.wrench(bench.last_ns, fx=PUSH),
+            'Fx 10 N with Fy 500 N': lambda: bench.wrench(time.time_ns(), fx=10.0, fy=500.0),
+            'Tx 3 N m (law ignores it)': lambda: bench.wrench(time.time_ns(), fx=PUSH, tx=3.0),
+            'NaN in Fy': lambda: bench.wrench(time.time_ns(), fx=PUSH, fy=float('nan')),
+            'second wrench publisher': lambda: bench.intrude(bench.WrenchStamped, bench.names.INTERACTION_WRENCH),
+            'second twist publisher': lambda: bench.intrude(bench.TwistStamped, bench.names.TWIST_CMD),
+            '~/enable false': lambda: bench.enable(False),
+        }
+        for name, inject in faults.items():
+            results = []
+            for _ in range(REPEATS):
+                bench.arm()
+                bench.sent = set()
+                for _ in range(50):
+                    ns = time.time_ns()
+                    bench.sent.add(ns)
+                    bench.last_ns = ns
+                    bench.wrench(ns, fx=PUSH)
+                    time.sleep(PERIOD)
+                mark = len(bench.twists)
+                bench.injected_ns = time.time_ns()
+                injected = time.monotonic()
+                inject()
+                keep = name not in ('input stops (estimator dead)',)
+                if keep:    # the estimator goes on with good wrenches: none may be followed
+                    for _ in range(30):
+                        ns = time.time_ns()
+                        bench.sent.add(ns)
+                        bench.wrench(ns, fx=PUSH)
+                        time.sleep(PERIOD)
+                results.append(reaction(bench, mark, injected) + (bench.status.get('stop_reason', '?'),))
+                bench.remove_intruder()
+                bench.enable(False)
+                time.sleep(0.3)
+            rows.append((name, results))
+    finally:
+        bench.close()
+        proc.terminate()
+        proc.wait(10)
+    return rows
+
+
+def _intrude(self, msg_type, topic):
+    self.intruder = self.node.create_publisher(msg_type, topic, 10)
+    if msg_type is self.WrenchStamped:
+        self.wrench(time.time_ns(), fx=PUSH, publisher=self.intruder)
+
+
+def _remove_intruder(self):
+    if getattr(self, 'intruder', None) is not None:
+        self.node.destroy_publisher(self.intruder)
+        self.intruder = None
+        time.sleep(0.3)
+
+
+Bench.intrude, Bench.remove_intruder = _intrude, _remove_intruder
+
+
+def run_frozen_sensor():
+    """joint_states through a force_estimator process into the controller: a moving grasp,
+    then bit-identical values; the time from the freeze to the zero twist."""
+    from msg_conventions import names
+    estimator = start('force_estimator.node')
+    controller = start('compliance_controller.node', 'diagnostics_period:=0.2')
+    bench = Bench()
+    grasp = np.array([0.45, 1.15, 0.80, 0.47, 1.28, 0.69, 0.53, 1.09, 1.26, 0.48, 1.04, 1.25])
+    results = []
+    try:
+        bench.wait_ready()
+        while bench.joints.get_subscription_count() == 0:
+            time.sleep(0.01)
+        rng = np.random.default_rng(0)
+
+        def sample(values):
+            msg = bench.JointState(name=list(names.joint_names(4)), position=[float(v) for v in values])
+            msg.header.stamp = bench.stamp(time.time_ns())
+            bench.joints.publish(msg)
+            time.sleep(PERIOD)
+        for _ in range(REPEATS):
+            for attempt in range(200):      # a still grasp, with sensor noise, armed
+                sample(grasp + rng.normal(0, 1e-4, 12))
+                if attempt % 5 == 4 and bench.enable(True).success:
+                    break
+            for _ in range(50):             # the person pushes: the distal joints move a little
+                sample(grasp + np.tile([0.0, 0.0, 0.05], 4) + rng.normal(0, 1e-4, 12))
+            frozen = grasp + np.tile([0.0, 0.0, 0.05], 4)
+            mark = len(bench.twists)
+            injected = time.monotonic()
+            for _ in range(int((FROZEN_AFTER + 0.5) / PERIOD)):
+                sample(frozen)
+            bench.sent, bench.injected_ns = set(), 0
+            first_stop, zero_at, _, after_zero = reaction(bench, mark, injected, settle=0.2)
+            results.append((first_stop, zero_at, bench.status.get('stop_reason', '?')))
+            bench.enable(False)
+            time.sleep(0.3)
+    finally:
+        bench.close()
+        controller.terminate()
+        estimator.terminate()
+        controller.wait(10)
+        estimator.wait(10)
+    return results
+
+
+def run_clock_steps():
+    """A controller under use_sim_time; /clock steps by +-1 s in motion."""
+    proc = start('compliance_controller.node', 'use_sim_time:=true', 'diagnostics_period:=0.2')
+    bench = Bench(sim_time=True)
+    rows = []
+    try:
+        bench.wait_ready()
+        for step in (+1.0, -1.0):
+            results = []
+            for _ in range(REPEATS):
+                bench.arm()
+                bench.sent = set()
+                for _ in range(50):
+                    ns = bench.now_ns()
+                    bench.sent.add(ns)
+                    bench.wrench(ns, fx=PUSH)
+                    time.sleep(PERIOD)
+                mark = len(bench.twists)
+                bench.injected_ns = bench.sim_ns
+                injected = time.monotonic()
+                bench.sim_ns += int(step * 1e9)
+                for _ in range(30):             # the stream goes on, stamped by the stepped clock
+                    ns = bench.now_ns()
+                    bench.sent.add(ns)
+                    bench.wrench(ns, fx=PUSH)
+                    time.sleep(PERIOD)
+                first_stop, zero_at, followed, after_zero = reaction(bench, mark, injected)
+                # after a forward step the stamps are the new clock's: a law command with one
+                # of them would be following the stepped data
+                results.append((first_stop, zero_at, followed, after_zero, bench.status.get('stop_reason', '?')))
+                bench.enable(False)
+                time.sleep(0.3)
+            rows.append((f'/clock steps {step:+.0f} s (use_sim_time)', results))
+    finally:
+        bench.close()
+        proc.terminate()
+        proc.wait(10)
+    return rows
+
+
+def fmt(values):
+    values = [v for v in values if v == v]
+    return f'{min(values):.0f}-{max(values):.0f}' if values else 'none'
+
+
+def main():
+    os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
+    rows = run_controller_faults() + run_clock_steps()
+    frozen = run_frozen_sensor()
+    lines = [
+        f'Each fault injected {REPEATS} times into a live compliance_controller (its own process, '
+        f'defaults) while it commands 0.08 m/s under a {PUSH:.0f} N push; the good stream goes on '
+        'for 0.3 s after the fault (except where the fault is its end). Times from the injection '
+        'to the twist received here [ms], min-max over the repeats.', '',
+        '| fault | first stop twist | zero twist | law commands after the fault | twists after the zero '
+        '| stop reason |',
+        '|---|---|---|---|---|---|',
+    ]
+    for name, results in rows:
+        first, zero, followed, after, reasons = zip(*results)
+        lines.append(f'| {name} | {fmt(first)} | {fmt(zero)} | {max(followed)} | {max(after)} | '
+                     f'{", ".join(sorted(set(reasons)))} |')
+    first, zero, reasons = zip(*frozen)
+    lines += ['', f'Frozen sensor through a force_estimator process: a moving grasp, then bit-identical '
+              f'joint_states; from the freeze [ms] (the estimator drops them after {FROZEN_AFTER} s, '
+              'the controller stops on the silence):', '',
+              '| fault | first stop twist | zero twist | stop reason |', '|---|---|---|---|',
+              f'| joint values frozen in a grasp | {fmt(first)} | {fmt(zero)} | {", ".join(sorted(set(reasons)))} |',
+              '', 'Bounds (docs/safety.md): a ramp reaches zero within 80 ms of the stop plus a 5 ms '
+              'tick; staleness starts it max_input_age (100 ms) after the last accepted wrench; a NaN or a '
+              'limit is zero at once. The machine is a shared 2-core one: these times include its '
+              'scheduling delays.']
+    write_results('faults', 'Fault injection: reaction of the live controller', lines)
+
+
+if __name__ == '__main__':
+    main()
