@@ -13,7 +13,10 @@ POLICY = REPO / 'config' / 'sros2' / 'policy.xml'
 NAMESPACE = '/gripper'
 NODES = {
     'gripper_driver': ('gripper_driver.node', {}, 'driving'),
-    'force_estimator': ('force_estimator.node', {}, 'estimating the interaction wrench'),
+    # the shipped hybrid model, which reads the servos: the estimator's widest subscription
+    'force_estimator': ('force_estimator.node',
+                        {'method': 'hybrid', 'model_path': str(REPO / 'models' / 'taislab_4f_compliant_hybrid.npz')},
+                        'estimating the interaction wrench'),
     'compliance_controller': ('compliance_controller.node', {}, 'compliance controller ready'),
 }
 # ROS 2's own per-node endpoints that are not the node's choice: the hidden ones the client
@@ -63,8 +66,11 @@ def running():
             assert proc.wait_for_output(ready, 30), proc.text()
         with TestNode('policy_probe') as tn:
             def complete():
-                return all(graph_of(tn, node)['reply'] for node in NODES)
-            assert tn.wait_until(complete, 15)
+                try:
+                    return all(graph_of(tn, node)['reply'] for node in NODES)
+                except Exception:   # a node not discovered yet
+                    return False
+            assert tn.wait_until(complete, 20)
             tn.wait_until(lambda: False, 1.0)     # the last endpoints of each node discovered
             yield {node: graph_of(tn, node) for node in NODES}
     finally:
