@@ -58,7 +58,9 @@ def test_a_clock_step_back_is_reported_and_no_sample_gets_an_invented_stamp(tmp_
         assert wait_for(lambda: backend.diagnostics()[0] == OK, 3.0)
         stamps = [s.stamp_ns for s in recorder.samples]
         steps = [b - a for a, b in zip(stamps, stamps[1:])]
-        assert min(steps) > 1_000_000, min(steps)  # advancing, never by an invented nanosecond
+        # advancing, and never by the 1 ns an invented stamp used to take (a burst of lines read
+        # together is spread by its bytes on the wire: a fraction of a millisecond and up)
+        assert min(steps) > 10_000, min(steps)
     finally:
         backend.stop()
         emulator.stop()
