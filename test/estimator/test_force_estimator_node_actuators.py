@@ -121,10 +121,10 @@ def test_current_and_pwm_paired_with_joint_states_drive_the_two_finger_learned_m
         # lone ones are still waiting at the end and the rest were given up.
         pending = StampPairer(()).max_pending
         later = int(run.stamps_ns[-1]) + 10 ** 9 + np.arange(pending + 12) * int(1e9 / RATE)
-        for stamp in later:
-            probe.publish(names.JOINT_STATES, stamp, run.joints[0])
+        for i, stamp in enumerate(later):   # samples of the run: bit-identical ones would be a frozen sensor
+            probe.publish(names.JOINT_STATES, stamp, run.joints[i % len(run.joints)])
             for topic in parts:
-                probe.publish(topic, stamp + 1, parts[topic][0])
+                probe.publish(topic, stamp + 1, parts[topic][i % len(run.joints)])
             assert probe.wait_until(lambda s=int(stamp) + 1: s in probe.wrenches, 5.0)
         given_up = str(len(later) - (pending - 1))
         report = probe.estimation_report(lambda v: v.get('dropped_unpaired') == given_up, node=node)
