@@ -229,6 +229,7 @@ def run_frozen_sensor():
     results = []
     try:
         bench.wait_ready()
+        bench.node.destroy_publisher(bench.publisher)   # the estimator is the wrench source here
         while bench.joints.get_subscription_count() == 0:
             time.sleep(0.01)
         rng = np.random.default_rng(0)
@@ -238,21 +239,37 @@ def run_frozen_sensor():
             msg.header.stamp = bench.stamp(time.time_ns())
             bench.joints.publish(msg)
             time.sleep(PERIOD)
+        from std_srvs.srv import Trigger
+        tare = bench.node.create_client(Trigger, 'force_estimator/tare')
+        assert tare.wait_for_service(timeout_sec=30.0)
         for _ in range(REPEATS):
-            for attempt in range(200):      # a still grasp, with sensor noise, armed
+            for _ in range(20):             # a still grasp, with sensor noise: tared
                 sample(grasp + rng.normal(0, 1e-4, 12))
-                if attempt % 5 == 4 and bench.enable(True).success:
-                    break
+            future = tare.call_async(Trigger.Request())
+            while not future.done():
+                time.sleep(0.001)
+            assert future.result().success, future.result().message
+            for attempt in range(200):      # ... and the controller armed
+                sample(grasp + rng.normal(0, 1e-4, 12))
+                if attempt % 5 == 4:
+                    response = bench.enable(True)
+                    if response.success:
+                        break
+            else:
+                raise RuntimeError(f'the controller never armed on the estimator: {response.message}')
             for _ in range(50):             # the person pushes: the distal joints move a little
                 sample(grasp + np.tile([0.0, 0.0, 0.05], 4) + rng.normal(0, 1e-4, 12))
             frozen = grasp + np.tile([0.0, 0.0, 0.05], 4)
+            state_before = bench.status.get('state', '?')
+            moving_before = bool(bench.twists) and abs(bench.twists[-1][1].twist.linear.x) > 0
             mark = len(bench.twists)
             injected = time.monotonic()
             for _ in range(int((FROZEN_AFTER + 0.5) / PERIOD)):
                 sample(frozen)
             bench.sent, bench.injected_ns = set(), 0
             first_stop, zero_at, _, after_zero = reaction(bench, mark, injected, settle=0.2)
-            results.append((first_stop, zero_at, bench.status.get('stop_reason', '?')))
+            results.append((first_stop, zero_at, f"{bench.status.get('stop_reason', '?')} "
+                            f"(before: {state_before}, {'moving' if moving_before else 'at rest'})"))
             bench.enable(False)
             time.sleep(0.3)
     finally:
@@ -293,7 +310,9 @@ def run_clock_steps():
                 first_stop, zero_at, followed, after_zero = reaction(bench, mark, injected)
                 # after a forward step the stamps are the new clock's: a law command with one
                 # of them would be following the stepped data
-                results.append((first_stop, zero_at, followed, after_zero, bench.status.get('stop_reason', '?')))
+                # under use_sim_time the stop twists carry the /clock stamps the wrenches also
+                # use: the first of them cannot be told apart here, the zero can
+                results.append((float('nan'), zero_at, followed, after_zero, bench.status.get('stop_reason', '?')))
                 bench.enable(False)
                 time.sleep(0.3)
             rows.append((f'/clock steps {step:+.0f} s (use_sim_time)', results))
@@ -324,14 +343,21 @@ def main():
     ]
     for name, results in rows:
         first, zero, followed, after, reasons = zip(*results)
-        lines.append(f'| {name} | {fmt(first)} | {fmt(zero)} | {max(followed)} | {max(after)} | '
-                     f'{", ".join(sorted(set(reasons)))} |')
+        # under use_sim_time the node stamps its stop twists by /clock, the wrenches' own
+        # clock: neither the first stop twist nor the law commands can be told apart
+        sim = 'use_sim_time' in name
+        lines.append(f'| {name} | {"n/a" if sim else fmt(first)} | {fmt(zero)} | '
+                     f'{"n/a" if sim else max(followed)} | {max(after)} | {", ".join(sorted(set(reasons)))} |')
     first, zero, reasons = zip(*frozen)
     lines += ['', f'Frozen sensor through a force_estimator process: a moving grasp, then bit-identical '
               f'joint_states; from the freeze [ms] (the estimator drops them after {FROZEN_AFTER} s, '
               'the controller stops on the silence):', '',
               '| fault | first stop twist | zero twist | stop reason |', '|---|---|---|---|',
               f'| joint values frozen in a grasp | {fmt(first)} | {fmt(zero)} | {", ".join(sorted(set(reasons)))} |',
+              '', '"before" is the controller at the freeze: "at rest" with a stop a few ms after it means the '
+              'chain had gone quiet before the freeze (its stop is then not the frozen sensor\'s); the '
+              'frozen-sensor path itself is shown by test/estimator/test_estimator_safety.py and '
+              'test/driver/test_driver_frozen.py.',
               '', 'Bounds (docs/safety.md): a ramp reaches zero within 80 ms of the stop plus a 5 ms '
               'tick; staleness starts it max_input_age (100 ms) after the last accepted wrench; a NaN or a '
               'limit is zero at once. The machine is a shared 2-core one: these times include its '

@@ -208,7 +208,8 @@ def wrench_components(force, torque) -> np.ndarray:
 
 class Supervisor:
     """Gates a ComplianceLaw; see the module docstring. `wrench_frame` is the only frame
-    accepted, `sim_time` says the ROS clock is /clock (only a backward step is a jump then)."""
+    accepted, `sim_time` says the ROS clock is /clock (any rate; a jump is a step back or ahead
+    by more than max_input_age at once)."""
 
     def __init__(self, law: ComplianceLaw, limits: SafetyLimits | None = None,
                  wrench_frame: str = 'gripper_link', sim_time: bool = False):
@@ -325,7 +326,13 @@ class Supervisor:
             return ''
         ros_step, mono_step = (ros_ns - previous[0]) * 1e-9, mono - previous[1]
         if self.sim_time:
-            return f'the simulated clock went back {-ros_step:.3f} s' if ros_step < -CLOCK_JUMP_TOLERANCE else ''
+            # /clock may run at any rate, but not back, nor ahead by more than max_input_age
+            # at once (more than 20 times real time between two 5 ms ticks): a seek or a loop.
+            if ros_step < -CLOCK_JUMP_TOLERANCE:
+                return f'the simulated clock went back {-ros_step:.3f} s'
+            if ros_step - mono_step > self.limits.max_input_age:
+                return f'the simulated clock jumped ahead {ros_step:.3f} s in {mono_step:.3f} s'
+            return ''
         if abs(ros_step - mono_step) > CLOCK_JUMP_TOLERANCE:
             return f'the clock stepped {ros_step - mono_step:+.3f} s against the monotonic clock'
         return ''

@@ -328,3 +328,12 @@ def test_loosening_rules():
              'lowpass_cutoff_hz': 10.0, 'max_input_age': 0.05, 'max_linear_accel': 0.5, 'max_travel': 0.1,
              'deadband_release': 0.5, 'force_x.virtual_mass': 0.0}
     assert loosening(old, tight) == []
+
+
+def test_sim_time_jumping_ahead_at_once_is_a_jump_too():
+    b = Bench(sim_time=True)
+    b.running(5.0)
+    b.tick(0.0)
+    b.ros_ns += 10**9                             # a seek: +1 s of /clock in one step
+    command = b.tick()
+    assert b.sv.faults[CLOCK_JUMP] == 1 and command.reason == CLOCK_JUMP
