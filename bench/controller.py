@@ -28,12 +28,22 @@ SAMPLES = 3000     # 30 s at 100 Hz
 PERIOD = 0.01
 
 
+def person_wrenches(n, seed=0) -> np.ndarray:
+    """A person's slow pushes and twists (0.2 Hz, 8 N and 0.8 N m) with the estimator's noise
+    (0.3 N, 0.02 N m): random wrenches sample to sample would be a ringing loop, which the
+    supervisor stops."""
+    t = np.arange(n) * PERIOD
+    noise = np.random.default_rng(seed).normal(0.0, 1.0, (n, 3)) * [0.3, 0.3, 0.02]
+    slow = np.sin(2 * np.pi * 0.2 * t)[:, None] * [8.0, 8.0, 0.8]
+    return slow + noise
+
+
 def core_step_times(n=20000) -> np.ndarray:
     supervisor = Supervisor(ComplianceLaw())
     for i in range(ENABLE_MIN_ACCEPTED):
         supervisor.on_wrench((0, 0, 0), (0, 0, 0), 'gripper_link', i * 10_000_000, b'b', i * 10_000_000, i * PERIOD)
     supervisor.set_enabled(True, ENABLE_MIN_ACCEPTED * PERIOD)
-    wrenches = np.random.default_rng(0).uniform(-1, 1, (n, 3)) * [20.0, 20.0, 1.5]
+    wrenches = person_wrenches(n)
     times = np.empty(n)
     for k, (fx, fz, tz) in enumerate(wrenches):
         i = k + ENABLE_MIN_ACCEPTED
@@ -100,11 +110,9 @@ def over_topics():
                 break
 
         # 2. per-wrench latency across processes, 100 Hz stream of varied wrenches.
-        rng = np.random.default_rng(1)
         next_tick = time.perf_counter()
-        for _ in range(SAMPLES):
+        for wrench in person_wrenches(SAMPLES, seed=1):
             stamp = time.time_ns()
-            wrench = rng.uniform(-1, 1, 3) * [8.0, 8.0, 0.8]
             sent[stamp] = time.perf_counter()
             publisher.publish(wrench_msg(ns_to_stamp(stamp), names.DEFAULT_FRAME, *wrench))
             next_tick += PERIOD
