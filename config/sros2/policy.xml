@@ -8,11 +8,15 @@
     <enclave path="/phri_gripper/gripper_driver">
       <profiles>
         <profile ns="/gripper" node="gripper_driver">
+          <topics subscribe="ALLOW">
+            <topic>grip_cmd</topic>
+          </topics>
           <topics publish="ALLOW">
             <topic>joint_states</topic>
             <topic>actuator_current</topic>
             <topic>actuator_pwm</topic>
             <topic>ground_truth/wrench</topic>
+            <topic>ground_truth/limb_pose</topic>
             <topic>~/transition_event</topic>
             <topic>/diagnostics</topic>
             <topic>/rosout</topic>
@@ -46,6 +50,7 @@
           </topics>
           <topics publish="ALLOW">
             <topic>interaction_wrench</topic>
+            <topic>contact_forces</topic>
             <topic>/diagnostics</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
