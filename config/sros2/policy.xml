@@ -51,6 +51,7 @@
           <topics publish="ALLOW">
             <topic>interaction_wrench</topic>
             <topic>contact_forces</topic>
+            <topic>intent</topic>
             <topic>/diagnostics</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
