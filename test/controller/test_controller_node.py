@@ -365,3 +365,32 @@ def test_a_start_up_configuration_out_of_range_is_a_clear_fatal_error(params, ne
         assert proc.proc.wait(30) == 1
         proc.stop()
         assert 'cannot start' in proc.text() and needle in proc.text(), proc.text()
+
+
+def test_the_input_timeout_is_found_within_a_tick_of_its_expiry(probe):
+    stamps = probe.stream(40, fx=10.0)
+    probe.replies(stamps)
+    start = probe.count()
+    ramp = probe.wait_zero(start)
+    # The node stamps its stop with its own clock when its tick finds the input stale:
+    # max_input_age after the last wrench's receipt (which follows its stamp by the delivery
+    # time), plus at most one tick (5 ms). The bound is not taken from the code under test:
+    # 0.2 s covers the tick, delivery and scheduling on a loaded machine, and a staleness
+    # check that ran only every second or so fails it.
+    found = (stamp_to_ns(ramp[0].header.stamp) - stamps[-1]) * 1e-9
+    assert LIMITS.max_input_age <= found <= LIMITS.max_input_age + 0.2, found
+
+
+def test_a_limit_tightened_while_enabled_holds_from_the_next_wrench(probe):
+    probe.replies(probe.stream(40, fx=10.0))
+    try:
+        assert probe.set_parameter('force_limit', 20.0).successful     # tightening: allowed
+        assert all(np.any(vector(m)) for m in probe.replies(probe.stream(10, fx=15.0)))   # within it
+        start = probe.count()
+        probe.publisher.publish(wrench(time.time_ns(), fx=25.0))           # beyond it, within 60 N
+        assert len(probe.wait_zero(start)) == 1                            # zero at once
+        values = probe.report(lambda v: v['state'] == 'latched')
+        assert values['stop_reason'] == 'force_limit' and values['_level'] == ERROR
+    finally:
+        probe.enable(False)
+        assert probe.set_parameter('force_limit', LIMITS.force_limit).successful
