@@ -3,6 +3,7 @@ are: the same node names and services, every topic published, one wrench and one
 sample with its stamp, the estimate the estimator's core gives, and a clean Ctrl-C that
 relaxes the servos. The V8 emulator plays a real recording on a pseudo-terminal."""
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
@@ -55,9 +56,14 @@ def test_pipeline_is_the_three_nodes_with_every_topic_and_one_twist_per_sample(t
             assert probe.wait_matched(*probe.subscriptions), pipeline.text()
             running = lambda: {n for n, ns in probe.node.get_node_names_and_namespaces() if ns == '/gripper'}  # noqa: E731
             assert probe.wait_until(lambda: set(NODES) <= running()), running()
-            assert probe.call(SetBool, 'compliance_controller/enable', SetBool.Request(data=True)).success
             assert probe.call(SetBool, 'gripper_driver/grip', SetBool.Request(data=True)).success
-            assert probe.call(Trigger, 'force_estimator/tare', Trigger.Request()).success
+
+            def succeeds(srv_type, name, request):
+                return probe.wait_until(lambda: probe.call(srv_type, name, request).success, 30, period=0.1)
+            # ~/tare takes a still grasp, ~/enable a clean input inside the deadbands
+            # (docs/safety.md): tare once the recording's grasp is in the fingers, then arm
+            assert succeeds(Trigger, 'force_estimator/tare', Trigger.Request()), pipeline.text()
+            assert succeeds(SetBool, 'compliance_controller/enable', SetBool.Request(data=True)), pipeline.text()
             tared = len(probe.joint_states)
             assert probe.wait_until(lambda: len(probe.twists) >= tared + 250, 20), pipeline.text()
             assert pipeline.stop() == 0, pipeline.text()
@@ -103,7 +109,17 @@ def test_pipeline_follows_the_drivers_lifecycle(tmp_path):
                 request = ChangeState.Request(transition=Transition(id=transition_id))
                 assert probe.call(ChangeState, 'gripper_driver/change_state', request).success
 
-            assert probe.wait_until(lambda: len(probe.twists) >= 20, 20), pipeline.text()
+            statuses = []
+            probe.node.create_subscription(DiagnosticArray, names.DIAGNOSTICS,
+                                           lambda m: statuses.extend(m.status), 10)
+
+            def controller_received():
+                return max([int(kv.value) for s in statuses if s.name.endswith('compliance')
+                            for kv in s.values if kv.key == 'wrenches_received'] or [0])
+            # the controller is disabled, so silent (docs/safety.md): what reaches it shows
+            # in its diagnostics
+            assert probe.wait_until(lambda: len(probe.wrenches) >= 20 and controller_received() > 0, 20), \
+                pipeline.text()
             transition(Transition.TRANSITION_DEACTIVATE)
             probe.wait_until(lambda: False, 0.3)          # what was in flight arrives
             quiet = len(probe.joint_states), len(probe.wrenches)
@@ -114,8 +130,8 @@ def test_pipeline_follows_the_drivers_lifecycle(tmp_path):
                 transition(step)
             count = len(probe.wrenches)
             assert probe.wait_until(lambda: len(probe.wrenches) >= count + 50, 20), pipeline.text()
-            assert probe.wait_until(lambda: stamp_to_ns(probe.twists[-1].header.stamp)
-                                    == stamp_to_ns(probe.wrenches[-1].header.stamp), 5)
+            received = controller_received()
+            assert probe.wait_until(lambda: controller_received() > received, 5)
             assert pipeline.stop() == 0, pipeline.text()
     finally:
         emulator.stop()
