@@ -27,12 +27,18 @@ def test_each_sample_of_a_burst_is_stamped_when_the_device_began_sending_it():
     assert samples[0].stamp_ns == read_ns - len(burst) * 20_000
 
 
-def test_stamps_strictly_increase_even_when_the_clock_says_otherwise():
+def test_a_clock_step_back_publishes_nothing_and_a_burst_too_fast_is_stamped_in_between():
     link, samples = link_and_samples()
     line = v8_line([1.0] * 12)
     link._received(line, 5_000_000_000)
-    link._received(line, 4_000_000_000)              # a clock step back
-    link._received(line + line, 5_000_000_000 - 1)
-    stamps = [s.stamp_ns for s in samples]
-    assert stamps[1] == stamps[0] + 1 and stamps[2] == stamps[1] + 1 and stamps[3] == stamps[2] + 1
-    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    first = samples[0].stamp_ns
+    link._received(line, 4_000_000_000)                 # the clock stepped back: no stamp to give
+    assert len(samples) == 1 and link.parser.dropped['clock_went_back'] == 1
+    # two lines read 1 µs after the last stamp: their wire-time estimates lie before it, so
+    # each takes the middle between the stamp before it and the clock reading
+    read_ns = first + 1000
+    link._received(line + line, read_ns)
+    second = (first + read_ns) // 2
+    third = (second + read_ns) // 2
+    assert [s.stamp_ns for s in samples] == [first, second, third]
+    assert link.parser.dropped['clock_went_back'] == 1
