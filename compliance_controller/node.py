@@ -112,6 +112,8 @@ class ComplianceControllerNode(Node):
         self.publisher = self.create_publisher(TwistStamped, names.TWIST_CMD, contract_qos())
         self.subscription = self.create_subscription(
             WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, contract_qos())
+        # Resolved once here: in gripper_pipeline the subscription's handle gives way to a direct call.
+        self.watched_topics = (self.subscription.topic_name, self.publisher.topic_name)
         self.create_service(SetBool, '~/enable', self.on_enable)
         # The tick runs on the steady clock: under use_sim_time a paused /clock must not
         # pause the staleness check and the stop ramps.
@@ -189,8 +191,7 @@ class ComplianceControllerNode(Node):
         self.emit(command)
 
     def on_tick(self):
-        self.publishers_seen = (self.count_publishers(self.subscription.topic_name),
-                                self.count_publishers(self.publisher.topic_name))
+        self.publishers_seen = tuple(self.count_publishers(topic) for topic in self.watched_topics)
         self.supervisor.set_graph(*self.publishers_seen)
         self.emit(self.supervisor.on_tick(self.get_clock().now().nanoseconds, time.monotonic()))
 
