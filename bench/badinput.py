@@ -453,12 +453,13 @@ def main() -> int:
         for group, name, func in CASES:
             run, ok, note = func(inputs)
             failures += not ok
-            note = str(note).replace(tmp, '$TMP').replace('|', '/').replace('\n', ' ')[:150]
+            note = str(note).replace(tmp, '$TMP').replace(str(REPO), '$REPO').replace('|', '/').replace('\n', ' ')[:150]
             rows.append(f'| {group} | {name} | {"holds" if ok else "FAILS"} | {run.returncode} | '
                         f'{run.seconds:.2f} | {run.peak_mb:.0f} | {note} |')
             print(rows[-1], flush=True)
     lines = [f'{len(CASES)} cases, {len(CASES) - failures} hold, {failures} fail. Time: wall time of the '
-             'process; memory: its peak resident set (wait4). `$TMP`: the run\'s temporary directory.', '',
+             'process; memory: its peak resident set (wait4). `$TMP`: the run\'s temporary directory; '
+             '`$REPO`: the repository.', '',
              '| group | case | verdict | exit | s | peak MB | what it said |', '|---|---|---|---|---|---|---|',
              *rows]
     write_results('badinput', 'Bad input: every case against the installed tools and nodes', lines)

@@ -34,7 +34,6 @@ from msg_conventions.share import share_path
 from .emulators import PtyPort, v8_degrees, v8_line
 from .latency import match_lines, wire_ns
 
-REPO = Path(__file__).resolve().parent.parent
 RATE_HZ = 100.0                      # the taislab_v8 firmware's
 V8_BAUD = 500000
 GRIPPER = 'taislab_4f_compliant'
@@ -227,11 +226,21 @@ class Operator:
     def latest_twist(self) -> np.ndarray:
         return self._latest
 
-    def wait_for_twists(self, timeout: float) -> bool:
+    def wait_for_wrenches(self, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
-        while not self.twists and time.monotonic() < deadline:
+        while not self.wrenches and time.monotonic() < deadline:
             time.sleep(0.05)
-        return bool(self.twists)
+        return bool(self.wrenches)
+
+    def call_until(self, srv_type, name: str, request, timeout: float):
+        """Call a service until it succeeds (a tare needs a still grasp, an enable a clean
+        input inside the deadbands: docs/safety.md); the last response either way."""
+        deadline = time.monotonic() + timeout
+        response = self.call(srv_type, name, request)
+        while not response.success and time.monotonic() < deadline:
+            time.sleep(0.2)
+            response = self.call(srv_type, name, request)
+        return response
 
     def wait_for_chain(self, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
@@ -287,10 +296,9 @@ def run_live(args) -> int:
     print(f'demo: the live chain, {deployment}: simulated taislab_v8 gripper at {RATE_HZ:g} Hz -> '
           f'gripper_driver -> force_estimator (hybrid, {MODEL}) -> compliance_controller -> simulated arm; '
           f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}', flush=True)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
     with tempfile.TemporaryDirectory() as tmp:
         port = PtyPort(Path(tmp) / 'ttyGripper')
-        procs = [subprocess.Popen(cmd, cwd=REPO, env=env) for cmd in _node_commands(str(port.path), args.pipeline)]
+        procs = [subprocess.Popen(cmd) for cmd in _node_commands(str(port.path), args.pipeline)]
         operator = Operator()
         gripper = SimulatedGripper(port, operator.latest_twist)
         interrupted, failure = False, ''
@@ -298,13 +306,13 @@ def run_live(args) -> int:
             if not operator.wait_for_chain(30):
                 raise RuntimeError('the chain did not come up within 30 s')
             gripper.start()
-            if not operator.wait_for_twists(30):
-                raise RuntimeError('no twist command came within 30 s of the first line')
+            if not operator.wait_for_wrenches(30):
+                raise RuntimeError('no interaction wrench came within 30 s of the first line')
             # as a user would: close the grasp, zero the estimate with the forearm at rest, enable
             grip = operator.call(SetBool, 'gripper_driver/grip', SetBool.Request(data=True))
             time.sleep(0.5)
-            tare = operator.call(Trigger, 'force_estimator/tare', Trigger.Request())
-            enable = operator.call(SetBool, 'compliance_controller/enable', SetBool.Request(data=True))
+            tare = operator.call_until(Trigger, 'force_estimator/tare', Trigger.Request(), 10)
+            enable = operator.call_until(SetBool, 'compliance_controller/enable', SetBool.Request(data=True), 10)
             print(f'~/grip true: {grip.message}; ~/tare: {tare.message}; ~/enable true: {enable.message}',
                   flush=True)
             gripper.begin()
