@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from msg_conventions.stamps import stamp_to_ns
 from phri_tools.latency import match_lines, wire_ns
 
 from .common import RESULTS, machine
@@ -147,7 +148,7 @@ class Chain:
 
     def on_twist(self, msg):
         now = time.time_ns()
-        self.arrivals.append((now, msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec))
+        self.arrivals.append((now, stamp_to_ns(msg.header.stamp)))
 
     def enable(self, timeout: float = 30.0):
         from std_srvs.srv import SetBool

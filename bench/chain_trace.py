@@ -17,6 +17,8 @@ import sys
 import threading
 import time
 
+from msg_conventions.stamps import stamp_to_ns
+
 PUBLISH_EVENTS = {'joint_states': 'js_pub', 'interaction_wrench': 'w_pub', 'twist_cmd': 't_pub'}
 CALLBACK_EVENTS = {'joint_states': 'est_cb', 'interaction_wrench': 'ctl_cb'}
 
@@ -26,7 +28,7 @@ _reading = threading.local()
 
 def _stamp(msg) -> int | None:
     header = getattr(msg, 'header', None)
-    return None if header is None else header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+    return None if header is None else stamp_to_ns(header.stamp)
 
 
 def _record(event: str, stamp, when: int):

@@ -24,6 +24,7 @@ import numpy as np
 
 from compliance_controller.safety import ENABLE_MIN_ACCEPTED
 from msg_conventions.frozen import FROZEN_AFTER
+from msg_conventions.stamps import stamp_to_ns
 
 from .common import REPO, write_results
 
@@ -139,10 +140,10 @@ def reaction(bench, mark, injected, settle=0.6):
     time.sleep(settle)
     received = bench.since(mark)
     sent_ns = bench.injected_ns
-    stops = [(t, m) for t, m in received if (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) not in bench.sent]
+    stops = [(t, m) for t, m in received if stamp_to_ns(m.header.stamp) not in bench.sent]
     zeros = [i for i, (t, m) in enumerate(received) if not np.any(twist_vector(m))]
-    followed = sum(1 for t, m in received if (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) in bench.sent
-                   and m.header.stamp.sec * 10**9 + m.header.stamp.nanosec >= sent_ns)
+    followed = sum(1 for t, m in received if stamp_to_ns(m.header.stamp) in bench.sent
+                   and stamp_to_ns(m.header.stamp) >= sent_ns)
     first_stop = (stops[0][0] - injected) * 1e3 if stops else float('nan')
     zero_at = (received[zeros[0]][0] - injected) * 1e3 if zeros else float('nan')
     after_zero = len(received) - zeros[0] - 1 if zeros else -1

@@ -11,7 +11,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from . import names
-from .stamps import split_ns, to_ns
+from .stamps import split_ns, stamp_to_ns  # noqa: F401  (stamp_to_ns: the nodes import it from here)
 
 
 def contract_qos() -> QoSProfile:
@@ -169,10 +169,6 @@ def declare_parameters(node, parameters: dict) -> dict:
         low, high, unit = (tuple(bounds[0]) + ('',))[:3] if bounds else (None, None, '')
         values[name] = declare_parameter(node, name, default, description, low, high, unit=unit)
     return values
-
-
-def stamp_to_ns(stamp) -> int:
-    return to_ns(stamp.sec, stamp.nanosec)
 
 
 def ns_to_stamp(ns: int) -> Time:

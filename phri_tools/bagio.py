@@ -209,6 +209,15 @@ def wrench_cdr(stamp_ns: int, frame_id: str, fx: float, fz: float, tz: float) ->
     return bytes(TYPESTORE.serialize_cdr(msg, WRENCH_TYPE))
 
 
+def copy_connections(reader, writer) -> dict:
+    """Every connection of `reader` added to `writer` as recorded: {reader conn id: writer conn}."""
+    return {conn.id: writer.add_connection(
+                conn.topic, conn.msgtype, msgdef=conn.msgdef.data, rihs01=conn.digest,
+                serialization_format=conn.ext.serialization_format,
+                offered_qos_profiles=conn.ext.offered_qos_profiles)
+            for conn in reader.connections}
+
+
 def copy_with_topic(in_path, out_path, topic: str, msgtype: str, messages) -> int:
     """Write out_path: every message of in_path plus `messages` [(log_time_ns, cdr_bytes)] on `topic`.
 
@@ -224,12 +233,7 @@ def copy_with_topic(in_path, out_path, topic: str, msgtype: str, messages) -> in
         writer = Writer(out_path, version=9, storage_plugin=StoragePlugin.MCAP)
         writer.open()
         try:
-            conn_map = {}
-            for conn in reader.connections:
-                conn_map[conn.id] = writer.add_connection(
-                    conn.topic, conn.msgtype, msgdef=conn.msgdef.data, rihs01=conn.digest,
-                    serialization_format=conn.ext.serialization_format,
-                    offered_qos_profiles=conn.ext.offered_qos_profiles)
+            conn_map = copy_connections(reader, writer)
             new_conn = writer.add_connection(topic, msgtype, typestore=TYPESTORE,
                                              offered_qos_profiles=[CONTRACT_QOS])
             pending = sorted(messages, key=lambda m: m[0])

@@ -30,6 +30,7 @@ import numpy as np
 
 from msg_conventions import names
 from msg_conventions.share import share_path
+from msg_conventions.stamps import stamp_to_ns
 
 from .emulators import PtyPort, v8_degrees, v8_line
 from .latency import match_lines, wire_ns
@@ -216,11 +217,11 @@ class Operator:
         now = time.time_ns()
         t = msg.twist
         self._latest = np.array([t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z])
-        self.twists.append((now, msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec, t.linear.x, t.angular.z))
+        self.twists.append((now, stamp_to_ns(msg.header.stamp), t.linear.x, t.angular.z))
 
     def on_wrench(self, msg):
         w = msg.wrench
-        self.wrenches.append((msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec,
+        self.wrenches.append((stamp_to_ns(msg.header.stamp),
                               w.force.x, w.force.z, w.torque.z))
 
     def latest_twist(self) -> np.ndarray:

@@ -23,7 +23,7 @@ from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
 from msg_conventions import names
 
-from .bagio import TYPESTORE, WRENCH_TYPE, BagError, _open
+from .bagio import TYPESTORE, WRENCH_TYPE, BagError, _open, copy_connections
 
 CONVENTION_KEY = 'phri_gripper.wrench_convention'
 CONVENTION = 'rep103'
@@ -57,21 +57,15 @@ def convert(in_path, out_path) -> dict[str, int]:
         raise BagError(f'{in_path}: already in the REP 103 convention ({CONVENTION_KEY}); '
                        'converting it again would mirror force.z back')
     reader = _open(in_path)
-    changed = {}
     try:
         writer = Writer(out_path, version=9, storage_plugin=StoragePlugin.MCAP)
         writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)  # zstd chunks, as before
         writer.set_custom_data(CONVENTION_KEY, CONVENTION)
         writer.open()
         try:
-            conn_map = {}
-            for conn in reader.connections:
-                conn_map[conn.id] = writer.add_connection(
-                    conn.topic, conn.msgtype, msgdef=conn.msgdef.data, rihs01=conn.digest,
-                    serialization_format=conn.ext.serialization_format,
-                    offered_qos_profiles=conn.ext.offered_qos_profiles)
-                if conn.topic in AUTHORS_TOPICS and conn.msgtype == WRENCH_TYPE:
-                    changed[conn.topic] = 0
+            conn_map = copy_connections(reader, writer)
+            changed = {conn.topic: 0 for conn in reader.connections
+                       if conn.topic in AUTHORS_TOPICS and conn.msgtype == WRENCH_TYPE}
             for conn, log_time, raw in reader.messages():
                 if conn.topic in changed and conn.msgtype == WRENCH_TYPE:
                     raw = mirror_force_z(raw)
