@@ -56,6 +56,8 @@ def test_pipeline_is_the_three_nodes_with_every_topic_and_one_twist_per_sample(t
             assert probe.wait_matched(*probe.subscriptions), pipeline.text()
             running = lambda: {n for n, ns in probe.node.get_node_names_and_namespaces() if ns == '/gripper'}  # noqa: E731
             assert probe.wait_until(lambda: set(NODES) <= running()), running()
+            # a command needs the open port: samples arriving say it is
+            assert probe.wait_until(lambda: len(probe.joint_states) >= 10, 20), pipeline.text()
             assert probe.call(SetBool, 'gripper_driver/grip', SetBool.Request(data=True)).success
 
             def succeeds(srv_type, name, request):
