@@ -5,14 +5,15 @@ received by a plain rclpy subscriber in another process, in both deployments.
 
 Deployments: `three` runs gripper_driver, force_estimator (analytical) and
 compliance_controller as three processes (a robot PC's bringup); `one` runs
-`gripper_pipeline` (the same three nodes in one process). The controller is enabled through
-its ~/enable service before the lines start. The writer is a process of its own: real joint
-angles (the recording interT1, looped) as taislab_v8 lines at the rate, each written at its
-scheduled time, which it records (CLOCK_REALTIME, the clock of the stamps) just before the
-write. This process subscribes twist_cmd (RELIABLE, KEEP_LAST 1000) with an rclpy
-SingleThreadedExecutor spinning in a thread, and records each twist's arrival. Which line a
-twist comes from: `phri_tools.latency`. A warm-up second of lines first (discovery, the
-driver's first partial line) is not counted.
+`gripper_pipeline` (the same three nodes in one process). The writer is a process of its
+own: real joint angles (the grasp of the recording interT1, played forward and back) as
+taislab_v8 lines at the rate, each written at its scheduled time, which it records
+(CLOCK_REALTIME, the clock of the stamps) just before the write. Two warm-up seconds of lines
+come first, not counted: in them the estimator is tared and the controller enabled through
+their services, as a user would (it arms only on clean input flowing); they flow on into the
+measured lines without a gap. This process subscribes twist_cmd (RELIABLE, KEEP_LAST 1000)
+with an rclpy SingleThreadedExecutor spinning in a thread, and records each twist's arrival.
+Which line a twist comes from: `phri_tools.latency`.
 
 CPU: utime + stime of the node processes (/proc/PID/stat) over the writing window, per line
 and as a share of one core.
@@ -52,7 +53,7 @@ REPO = Path(__file__).resolve().parent.parent
 BAUD = 500000                  # taislab_v8's
 NODE_MODULES = ('gripper_driver.node', 'force_estimator.node', 'compliance_controller.node')
 PIPELINE_MODULE = 'phri_tools.pipeline'
-WARMUP_S = 1.0
+WARMUP_S = 2.0
 LABELS = {'three': 'three processes', 'one': 'one process (gripper_pipeline)',
           'baseline': 'three processes, SingleThreadedExecutor spin_once (before)'}
 EVENTS = {
@@ -67,9 +68,14 @@ EVENTS = {
 # -- the writer (a process of its own) --------------------------------------------------------
 
 def lines_for(count: int) -> list[bytes]:
+    """The recording's grasp, played forward and back (no jump, no repeated line). Its first
+    rows are one identical line (the open hand), which the frozen-sensor check rightly
+    rejects after 0.5 s: they are left out."""
     from phri_tools.emulators import v8_degrees_from_bag, v8_line
-    rows = v8_degrees_from_bag(REPO / 'bags' / 'real' / 'interT1')
-    return [v8_line(rows[i % len(rows)]) for i in range(count)]
+    lines = [v8_line(row) for row in v8_degrees_from_bag(REPO / 'bags' / 'real' / 'interT1')]
+    grasp = lines[next(i for i, line in enumerate(lines) if line != lines[0]):]
+    cycle = grasp + grasp[-2:0:-1]
+    return [cycle[i % len(cycle)] for i in range(count)]
 
 
 def writer(master_fd: int, rate: float, count: int, out: str):
@@ -87,10 +93,9 @@ def writer(master_fd: int, rate: float, count: int, out: str):
     np.save(out, sent)
 
 
-def run_writer(master_fd: int, rate: float, count: int, out: Path):
-    subprocess.run([sys.executable, '-m', 'bench.chain', '--writer', str(master_fd), '--rate', str(rate),
-                    '--count', str(count), '--out', str(out)], pass_fds=[master_fd], cwd=REPO, check=True)
-    return np.load(out)
+def start_writer(master_fd: int, rate: float, count: int, out: Path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, '-m', 'bench.chain', '--writer', str(master_fd), '--rate', str(rate),
+                             '--count', str(count), '--out', str(out)], pass_fds=[master_fd], cwd=REPO)
 
 
 # -- the deployments --------------------------------------------------------------------------
@@ -134,7 +139,7 @@ class Chain:
         self.arrivals: list[tuple[int, int]] = []      # (arrival ns, stamp ns)
         qos = contract_qos()
         qos.depth = 1000
-        self.node.create_subscription(TwistStamped, 'twist_cmd', self.on_twist, qos)
+        self.twist_sub = self.node.create_subscription(TwistStamped, 'twist_cmd', self.on_twist, qos)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.spinner = threading.Thread(target=self._spin, daemon=True)
@@ -150,17 +155,46 @@ class Chain:
         now = time.time_ns()
         self.arrivals.append((now, stamp_to_ns(msg.header.stamp)))
 
-    def enable(self, timeout: float = 30.0):
-        from std_srvs.srv import SetBool
-        client = self.node.create_client(SetBool, 'compliance_controller/enable')
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise RuntimeError('compliance_controller/enable did not come up')
-        future = client.call_async(SetBool.Request(data=True))
+    def wait_ready(self, timeout: float = 30.0):
+        """Discovery done: the controller's services are up and its twist_cmd is matched here."""
+        from std_srvs.srv import SetBool, Trigger
+        self.enable_client = self.node.create_client(SetBool, 'compliance_controller/enable')
+        self.tare_client = self.node.create_client(Trigger, 'force_estimator/tare')
+        for client in (self.enable_client, self.tare_client):
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise RuntimeError(f'{client.srv_name} did not come up')
         deadline = time.monotonic() + timeout
-        while not future.done() and time.monotonic() < deadline:
+        while self.twist_sub.get_publisher_count() == 0:
+            if time.monotonic() > deadline:
+                raise RuntimeError('twist_cmd was not discovered')
             time.sleep(0.01)
-        if not (future.done() and future.result().success):
-            raise RuntimeError('could not enable the controller')
+
+    def call_until_accepted(self, client, request, timeout: float) -> str:
+        """Call until the answer is success (~/tare needs a still grasp, ~/enable clean input
+        inside the deadbands, docs/safety.md); the last refusal if it never is."""
+        deadline = time.monotonic() + timeout
+        reason = 'no answer'
+        while time.monotonic() < deadline:
+            future = client.call_async(request)
+            while not future.done() and time.monotonic() < deadline:
+                time.sleep(0.002)
+            if future.done() and future.result().success:
+                return ''
+            reason = future.result().message if future.done() else 'no answer'
+            time.sleep(0.02)
+        return reason
+
+    def arm(self, timeout: float) -> int:
+        """Tare on a still moment of the grasp, then enable, as a user would; the
+        CLOCK_REALTIME when the controller was enabled."""
+        from std_srvs.srv import SetBool, Trigger
+        deadline = time.monotonic() + timeout
+        steps = ((self.tare_client, Trigger.Request()), (self.enable_client, SetBool.Request(data=True)))
+        for client, request in steps:
+            refused = self.call_until_accepted(client, request, deadline - time.monotonic())
+            if refused:
+                raise RuntimeError(f'{client.srv_name}: {refused}')
+        return time.time_ns()
 
     def cpu(self) -> list[float]:
         return [cpu_seconds(p.pid) for p in self.procs]
@@ -184,27 +218,28 @@ class Chain:
 
 
 def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = None) -> dict:
+    """One writer streams warm-up and measured lines without a gap (a gap of more than the
+    controller's max_input_age would latch it); the controller is enabled during the warm-up."""
     from phri_tools.emulators import PtyPort
-    count = int(rate * seconds)
+    count, warm = int(rate * seconds), int(rate * WARMUP_S)
     with tempfile.TemporaryDirectory() as tmp:
         port = PtyPort(Path(tmp) / 'ttyChain')
         os.set_blocking(port.master, True)
         chain = Chain(deployment, str(port.path), traced)
         try:
-            chain.enable()
-            deadline = time.monotonic() + 30
-            while not chain.arrivals and time.monotonic() < deadline:
-                run_writer(port.master, rate, int(rate * WARMUP_S), Path(tmp) / 'warmup.npy')
-            if not chain.arrivals:
-                raise RuntimeError(f'{deployment}: no twist came during the warm-up')
-            time.sleep(0.3)
-            chain.arrivals.clear()
+            chain.wait_ready()
+            out = Path(tmp) / 'sent.npy'
+            lines = start_writer(port.master, rate, warm + count, out)
+            enabled_ns = chain.arm(timeout=WARMUP_S)
             cpu0, wall0 = chain.cpu(), time.monotonic()
-            sent = run_writer(port.master, rate, count, Path(tmp) / 'sent.npy')
-            wall1 = time.monotonic()
+            if lines.wait() != 0:
+                raise RuntimeError('the writer failed')
+            wall1, sent_all = time.monotonic(), np.load(out)
+            if enabled_ns > sent_all[warm]:
+                raise RuntimeError('the controller was enabled after the measured lines began')
             end = time.monotonic() + 2.0
             while time.monotonic() < end and (not chain.arrivals or
-                                              chain.arrivals[-1][1] < sent[-1] - 50_000_000):
+                                              chain.arrivals[-1][1] < sent_all[-1] - 50_000_000):
                 time.sleep(0.05)
             time.sleep(0.2)
             cpu1 = chain.cpu()
@@ -212,7 +247,8 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
         finally:
             codes = chain.close()
             port.close()
-    wire = wire_ns([len(line) for line in lines_for(count)], BAUD)
+    sent = sent_all[warm:]
+    wire = wire_ns([len(line) for line in lines_for(warm + count)[warm:]], BAUD)
     # the one explicit stop of a stale input is stamped when sent, well after the last sample
     arrivals = arrivals[arrivals[:, 1] <= sent[-1] + 20_000_000]
     index = match_lines(sent, wire, arrivals[:, 1])
@@ -224,6 +260,7 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
                 lines_with_twist=int(gave.sum()), latency_ms=(arrivals[ok, 0] - sent[index[ok]]) / 1e6,
                 achieved_rate=(count - 1) / ((sent[-1] - sent[0]) / 1e9),
                 cpu_s=float(cpu.sum()), cpu_by_process=cpu.tolist(), wall_s=wall1 - wall0,
+                cpu_lines=rate * (wall1 - wall0),
                 exit_codes=codes, sent=sent, stamps=arrivals[ok, 1], arrival_ns=arrivals[ok, 0],
                 line_index=index[ok])
 
@@ -270,10 +307,10 @@ HEADER = ['| deployment | rate (achieved) | p50 ms | p99 ms | max ms | lines tha
 def summary_row(run: dict) -> str:
     lat = run['latency_ms']
     share = 100.0 * run['lines_with_twist'] / run['lines']
-    per_line = run['cpu_s'] / run['lines'] * 1e6
+    per_line = run['cpu_s'] / run['cpu_lines'] * 1e6
     split = ''
     if len(run['cpu_by_process']) > 1:
-        split = ' (' + ' + '.join(f'{c / run["lines"] * 1e6:.0f}' for c in run['cpu_by_process']) + ')'
+        split = ' (' + ' + '.join(f'{c / run["cpu_lines"] * 1e6:.0f}' for c in run['cpu_by_process']) + ')'
     return (f'| {LABELS[run["deployment"]]} | {run["rate"]:g} Hz ({run["achieved_rate"]:.0f}) | '
             f'{np.percentile(lat, 50):.2f} | {np.percentile(lat, 99):.2f} | {lat.max():.2f} | '
             f'{run["lines_with_twist"]}/{run["lines"]} ({share:.2f} %) | {per_line:.0f} µs{split} | '
@@ -318,7 +355,7 @@ def main(argv=None) -> int:
         'taislab_v8 lines (the recording interT1) written on a pseudo-terminal by a writer process at '
         'the rate; gripper_driver (serial) -> force_estimator (analytical) -> compliance_controller '
         '(enabled); a plain rclpy subscriber in the benchmark process stamps each twist_cmd on arrival. '
-        f'{args.seconds:g} s per run after a warm-up second. Latency = arrival - the write of the line the '
+        f'{args.seconds:g} s per run after two warm-up seconds. Latency = arrival - the write of the line the '
         'twist comes from. CPU per line: node processes only (three processes: driver + estimator + '
         'controller).', '',
         *HEADER, *map(summary_row, runs + baseline), '',
