@@ -3,6 +3,8 @@
 force_estimator:
   ros__parameters:
     diagnostics_period: 1.0
+    filter: none
+    filter_window: 5
     frame_id: gripper_link
     gripper: taislab_4f_compliant
     intent_threshold: 2.0

@@ -20,12 +20,18 @@ paper's μ = 0.5 is. The model's pads are frictionless, so T_i is the load as th
 see it (the joints hardly feel a pad's shear: its moment arm about a joint is half a
 phalanx width), not a measured shear. A finger out of contact has zeros.
 
+With an output filter (the estimator's `filter`, filters.py), every finger's three
+quantities are filtered, each with its own noises, and a finger out of contact still reads
+zeros; a new grasp reference (`rereference`) starts the filter again, for T_i changes its
+reference there.
+
 `ContactForces.batch` over a recording and `ContactForces.step` one sample at a time
 give the same numbers.
 """
 import numpy as np
 
 from .analytical import AnalyticalModel
+from .filters import NoFilter
 
 QUANTITIES = ('normal', 'tangential', 'squeeze')
 
@@ -33,10 +39,11 @@ QUANTITIES = ('normal', 'tangential', 'squeeze')
 class ContactForces:
     """Normal, tangential force and squeeze per finger [N], from the joints of one gripper."""
 
-    def __init__(self, model: AnalyticalModel, reference_window: int = 10):
+    def __init__(self, model: AnalyticalModel, reference_window: int = 10, output_filter=None):
         if int(reference_window) < 1:
             raise ValueError(f'reference_window must be at least 1 sample, got {reference_window}')
         self.model = model
+        self.filter = output_filter or NoFilter()
         self.window = int(reference_window)
         self.n = model.description.n_fingers
         self.rereference()
@@ -45,6 +52,7 @@ class ContactForces:
         """The next `reference_window` samples in contact are the grasp again."""
         self._sum = np.zeros((self.n, 2))
         self._count = np.zeros(self.n, dtype=int)
+        self.filter.reset()
 
     def _pads(self, joints):
         """Pad forces (..., F, 2) and each finger's push v (..., F, 2) [x, z], gripper frame."""
@@ -67,16 +75,20 @@ class ContactForces:
         squeeze = np.maximum(pads.sum(-1), 0.0)
         return tuple(np.where(touching, v, 0.0) for v in (normal, tangential, squeeze))
 
-    def step(self, joints):
-        """(normal, tangential, squeeze), each (F,) [N], of one (F, 3) sample."""
+    def step(self, joints, stamp_ns=None):
+        """(normal, tangential, squeeze), each (F,) [N], of one (F, 3) sample taken at
+        `stamp_ns` (which a filter needs)."""
         pads, push, touching = self._pads(np.asarray(joints, dtype=float))
         learning = touching & (self._count < self.window)
         self._sum[learning] += push[learning]
         self._count[learning] += 1
-        return self._split(pads, push, self._sum, self._count, touching)
+        raw = np.concatenate(self._split(pads, push, self._sum, self._count, touching))
+        filtered = np.where(np.tile(touching, 3), self.filter.step(raw, stamp_ns), 0.0)
+        return tuple(filtered.reshape(3, self.n))
 
-    def batch(self, joints):
-        """(normal, tangential, squeeze), each (n, F), of a recording (n, F, 3): `step` row by row."""
+    def batch(self, joints, stamps_ns=None):
+        """(normal, tangential, squeeze), each (n, F), of a recording (n, F, 3) stamped
+        `stamps_ns` (n,): `step` row by row."""
         pads, push, touching = self._pads(np.asarray(joints, dtype=float))
         # Row k's grasp: each finger's first `window` contact rows up to row k.
         order = self._count + np.cumsum(touching, axis=0)
@@ -85,4 +97,7 @@ class ContactForces:
         counts = self._count + np.cumsum(counted, axis=0)
         if len(push):
             self._sum, self._count = sums[-1].copy(), counts[-1].copy()
-        return self._split(pads, push, sums, counts, touching)
+        raw = np.concatenate(self._split(pads, push, sums, counts, touching), axis=-1)
+        filtered = self.filter.batch(raw, stamps_ns, np.isfinite(raw).all(axis=-1))
+        filtered = np.where(np.tile(touching, 3), filtered, 0.0)
+        return tuple(np.moveaxis(filtered.reshape(len(raw), 3, self.n), 1, 0))

@@ -2,7 +2,8 @@
 validation with drop counting, and the tare. No rclpy.
 
 Offline, `estimate_batch` runs the model once over a whole recording; online,
-`estimate_one` runs its stream one sample at a time. Both give the same numbers.
+`estimate_one` runs its stream one sample at a time. Both give the same numbers, the
+output filter's (filters.py) included: it runs on the model's output, before the tare.
 """
 from collections import Counter, deque
 from typing import Protocol
@@ -13,6 +14,7 @@ from gripper_model.description import GripperDescription, SignalLimits
 from msg_conventions.names import JOINT_ROLES
 
 from .analytical import AnalyticalModel
+from .filters import NoFilter
 from .learned import ModelFileError, load_model
 
 METHODS = ('analytical', 'learned', 'hybrid')
@@ -126,10 +128,12 @@ def make_model(description: GripperDescription, method: str, model_path: str = '
 
 
 class WrenchEstimator:
-    """Validates samples, estimates their wrench and applies the tare offset."""
+    """Validates samples, estimates their wrench, filters it and applies the tare offset."""
 
-    def __init__(self, model: WrenchModel, tare_window: int = 10, contact_threshold: float | None = None):
+    def __init__(self, model: WrenchModel, tare_window: int = 10, contact_threshold: float | None = None,
+                 output_filter=None):
         self.model = model
+        self.filter = output_filter or NoFilter()
         self.contact_threshold = contact_threshold   # [rad] of the distal joint; None: unknown
         self.stream = model.stream()
         self.offset = np.zeros(3)
@@ -168,13 +172,19 @@ class WrenchEstimator:
         """Rows of a batch whose inputs are all finite and physically possible."""
         return self.row_causes(joints, current, pwm) == ''
 
-    def estimate_batch(self, joints, current=None, pwm=None, counted=None):
+    def _check_stamps(self, stamps_ns):
+        if stamps_ns is None and self.filter.kind != 'none':
+            raise EstimatorError(f'the {self.filter.kind} filter needs each sample\'s stamp')
+
+    def estimate_batch(self, joints, current=None, pwm=None, counted=None, stamps_ns=None):
         """(wrench (n, 3), valid (n,)) for a whole recording; invalid rows are NaN there.
 
-        The invalid rows are left out of the model's input, as the node drops them, and
-        counted in `dropped` by cause, but for the `counted` rows (bool (n,)): the caller
-        dropped and counted those already (joints it could not map).
+        The invalid rows are left out of the model's input (and the filter's), as the node
+        drops them, and counted in `dropped` by cause, but for the `counted` rows (bool (n,)):
+        the caller dropped and counted those already (joints it could not map). `stamps_ns`
+        (n,): the samples' stamps, which a filter needs.
         """
+        self._check_stamps(stamps_ns)
         joints = np.asarray(joints, dtype=float)
         causes = self.row_causes(joints, current, pwm)
         valid = causes == ''
@@ -183,18 +193,19 @@ class WrenchEstimator:
         def valid_rows_of(values):
             return None if values is None else np.asarray(values, float)[valid]
 
-        wrench[valid] = (self.model.predict_batch(joints[valid], valid_rows_of(current), valid_rows_of(pwm))
-                         - self.offset)
+        wrench[valid] = self.model.predict_batch(joints[valid], valid_rows_of(current), valid_rows_of(pwm))
         bad_output = valid & ~np.isfinite(wrench).all(axis=1)
         causes[bad_output], wrench[bad_output] = NON_FINITE_ESTIMATE, np.nan
         valid &= ~bad_output
+        wrench = self.filter.batch(wrench, stamps_ns, valid) - self.offset
         uncounted = ~valid if counted is None else ~valid & ~np.asarray(counted, bool)
         self.dropped.update(Counter(causes[uncounted].tolist()))
         self.estimated += int(valid.sum())
         return wrench, valid
 
-    def estimate_one(self, joints, current=None, pwm=None) -> np.ndarray:
-        """The wrench [Fx, Fz, Tz] of one (n_fingers, 3) sample; SampleRejected if invalid."""
+    def estimate_one(self, joints, current=None, pwm=None, stamp_ns=None) -> np.ndarray:
+        """The wrench [Fx, Fz, Tz] of one (n_fingers, 3) sample taken at `stamp_ns` (which a
+        filter needs); SampleRejected if invalid."""
         cause = '' if self._plausible(joints, current, pwm) else str(self.row_causes(joints, current, pwm))
         if cause == NON_FINITE:
             raise SampleRejected(NON_FINITE, 'a joint, servo current or PWM value is NaN or infinite')
@@ -205,7 +216,9 @@ class WrenchEstimator:
             raise SampleRejected(NON_FINITE_ESTIMATE, 'the model gave a non-finite wrench')
         self._recent.append(raw)
         self.estimated += 1
-        return raw - self.offset
+        if stamp_ns is None:
+            self._check_stamps(stamp_ns)
+        return self.filter.step(raw, stamp_ns) - self.offset
 
     def reject(self, cause: str, count: int = 1):
         self.dropped[cause] += count

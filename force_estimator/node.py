@@ -29,6 +29,7 @@ from msg_conventions.ros import (
 from .analytical import AnalyticalModel
 from .contact import ContactForces
 from .estimator import METHODS, EstimatorError, SampleRejected, WrenchEstimator, make_model
+from .filters import FILTERS, MAX_WINDOW, FilterError, output_filters
 from .intent import INTENT_THRESHOLD, intent_vector
 
 PARAMETERS = {
@@ -41,6 +42,10 @@ PARAMETERS = {
                     'the samples in contact that are the grasp of contact_forces (again after ~/tare)',
                     (1, 100_000)),
     'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
+    'filter': ('none', f'filter on interaction_wrench and contact_forces, one of {list(FILTERS)}: the raw '
+               'per-sample estimate, the mean of the latest filter_window samples, or a random-walk '
+               'Kalman filter with the noises of the real recordings (docs/filter.md)'),
+    'filter_window': (5, 'samples the moving_average filter takes', (1, MAX_WINDOW)),
     'intent_threshold': (INTENT_THRESHOLD, 'a force in the X-Z plane at most this strong is no intent '
                          '(intent is zero)', (0.0, 100.0, 'N')),
 }
@@ -55,9 +60,12 @@ class ForceEstimatorNode(Node):
         self.description = load_description(param('gripper'))
         self.method = param('method')
         self.frame_id = param('frame_id')
+        self.filter = param('filter')
+        wrench_filter, contact_filter = output_filters(
+            self.description.name, self.description.n_fingers, self.filter, param('filter_window'))
         self.estimator = WrenchEstimator(
             make_model(self.description, self.method, param('model_path')), param('tare_window'),
-            contact_threshold=self.description.contact_threshold)
+            contact_threshold=self.description.contact_threshold, output_filter=wrench_filter)
         # A stuck sensor (msg_conventions.frozen): nothing is estimated from a grasp whose
         # joints stay bit-identical (an open hand estimates zero and moves nothing anyway).
         self.frozen = FrozenSignal()
@@ -71,7 +79,8 @@ class ForceEstimatorNode(Node):
         self.contacts = None
         if self.description.finger_type == 'compliant':
             # The analytical pad forces, whatever the wrench method (grip control reads them).
-            self.contacts = ContactForces(AnalyticalModel(self.description), param('tare_window'))
+            self.contacts = ContactForces(AnalyticalModel(self.description), param('tare_window'),
+                                          contact_filter)
             self.contact_names = list(names.contact_force_names(self.description.n_fingers))
             self.contact_publisher = self.create_publisher(JointState, names.CONTACT_FORCES, contract_qos())
         if self.estimator.needs_actuators:
@@ -94,7 +103,8 @@ class ForceEstimatorNode(Node):
         self._last_sample_time = None
         self.get_logger().info(
             f'estimating the interaction wrench of {self.description.name} '
-            f'({self.description.n_fingers} fingers) by the {self.method} method, frame {self.frame_id}; '
+            f'({self.description.n_fingers} fingers) by the {self.method} method, filter {self.filter}, '
+            f'frame {self.frame_id}; '
             f'description {self.description.source}')
 
     def on_part(self, topic: str, msg: JointState):
@@ -119,7 +129,8 @@ class ForceEstimatorNode(Node):
             actuators = () if current is None else (
                 self.actuator_layout.actuator_values(current.name, current.effort),
                 self.actuator_layout.actuator_values(pwm.name, pwm.effort))
-            fx, fz, tz = self.estimator.estimate_one(sample, *actuators)
+            stamp_ns = stamp_to_ns(msg.header.stamp)
+            fx, fz, tz = self.estimator.estimate_one(sample, *actuators, stamp_ns=stamp_ns)
         except JointError as exc:
             self.drop('missing_joint', str(exc))
             return
@@ -133,7 +144,7 @@ class ForceEstimatorNode(Node):
         intent.vector.x, intent.vector.z = map(float, intent_vector((fx, fz, tz), self.intent_threshold))
         self.intent_publisher.publish(intent)
         if self.contacts is not None:
-            contact = JointState(name=self.contact_names, effort=contact_effort(*self.contacts.step(sample)))
+            contact = JointState(name=self.contact_names, effort=contact_effort(*self.contacts.step(sample, stamp_ns)))
             contact.header.stamp, contact.header.frame_id = msg.header.stamp, self.frame_id
             self.contact_publisher.publish(contact)
 
@@ -167,7 +178,7 @@ class ForceEstimatorNode(Node):
         else:
             level, message = names.OK, 'estimating'
         values = {
-            'gripper': self.description.name, 'method': self.method,
+            'gripper': self.description.name, 'method': self.method, 'filter': self.filter,
             'samples_received': self.received, 'wrenches_published': self.published,
             'input_rate_hz': f'{rate:.1f}',
             'seconds_since_last_sample': 'never' if age is None else f'{age:.3f}',
@@ -179,7 +190,7 @@ class ForceEstimatorNode(Node):
 
 
 # A configuration the node cannot run with: one fatal line, exit code 1 (also in gripper_pipeline).
-STARTUP_ERRORS = (DescriptionError, EstimatorError)
+STARTUP_ERRORS = (DescriptionError, EstimatorError, FilterError)
 
 
 def main(args=None) -> int:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from force_estimator.estimator import METHODS, EstimatorError
+from force_estimator.filters import FILTERS, MAX_WINDOW, FilterError
 from force_estimator.learned import ModelFileError
 from force_estimator.training import REGRESSOR_KINDS, TrainingError
 from gripper_model.description import DescriptionError, load_description
@@ -26,7 +27,8 @@ from .metrics import INTENT_HEADING, MIN_PAIRED_SAMPLES, format_table, intent_li
 from .progress import Progress
 from .reference import add_reference_options, reference_at_samples, reference_from_args
 
-USER_ERRORS = (BagError, DescriptionError, EstimatorError, TrainingError, ModelFileError, OutputError)
+USER_ERRORS = (BagError, DescriptionError, EstimatorError, FilterError, TrainingError, ModelFileError,
+               OutputError)
 PLOT_FORMATS = ('png', 'pdf', 'svg')
 
 
@@ -42,6 +44,10 @@ def _add_estimator_options(parser, default_method='analytical'):
     parser.add_argument('--method', default=default_method, choices=METHODS,
                         help='estimation method (default: %(default)s)')
     parser.add_argument('--model', default='', help='model file from `phri train`')
+    parser.add_argument('--filter', default='none', choices=FILTERS,
+                        help="the estimator's output filter, as its `filter` parameter (default: %(default)s)")
+    parser.add_argument('--filter-window', type=int, default=5, metavar=f'1..{MAX_WINDOW}',
+                        help='samples the moving average takes (default: %(default)s)')
 
 
 def cmd_estimate(args) -> int:
@@ -50,7 +56,8 @@ def cmd_estimate(args) -> int:
     check_output(args.out_bag, inputs, args.force, 'dir')
     description = load_description(args.gripper)
     with Progress('phri estimate', 2) as bar:
-        result = estimate_bag(args.in_bag, description, args.method, args.model)
+        result = estimate_bag(args.in_bag, description, args.method, args.model, args.filter,
+                              args.filter_window)
         bar.update(1, 'writing')
         with atomic_output(args.out_bag, inputs, args.force, 'dir') as staging:
             written = write_estimate(result, args.in_bag, staging, args.frame_id)
@@ -82,6 +89,9 @@ def _recorded_estimate(path, topic: str, description):
 
 
 def cmd_evaluate(args) -> int:
+    if args.cv and args.filter != 'none':
+        raise FilterError('--filter is for one estimate; --cv compares the estimators unfiltered '
+                          '(the filters held out: .venv/bin/python -m bench.filter)')
     if args.cv:
         from .crossval import run_cross_validation
         return run_cross_validation(args)
@@ -96,7 +106,8 @@ def cmd_evaluate(args) -> int:
             label = args.topic
             dropped = {f'no {args.topic}': int((~np.isfinite(estimate).all(axis=1)).sum())}
         else:
-            result = estimate_bag(path, description, args.method, args.model)
+            result = estimate_bag(path, description, args.method, args.model, args.filter,
+                                  args.filter_window)
             bag, estimate, label = result.bag, result.wrench, f'{args.method} (ours)'
             dropped = dict(result.dropped)
         counts = f'{int(np.isfinite(estimate).all(axis=1).sum())} estimated, dropped: {_drops(dropped)}'

@@ -5,6 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from force_estimator.estimator import WrenchEstimator, make_model
+from force_estimator.filters import output_filters
 from gripper_model.description import GripperDescription
 from msg_conventions import names
 
@@ -20,14 +21,16 @@ class BagEstimate:
 
 
 def estimate_bag(path, description: GripperDescription, method: str = 'analytical',
-                 model_path: str = '') -> BagEstimate:
+                 model_path: str = '', output_filter: str = 'none', filter_window: int = 1) -> BagEstimate:
+    """The node's interaction_wrench over a bag, its `filter` (and `filter_window`) included."""
+    wrench_filter, _ = output_filters(description.name, description.n_fingers, output_filter, filter_window)
     bag = read_gripper_bag(path, description.n_fingers, description.name)
-    estimator = WrenchEstimator(make_model(description, method, model_path))
+    estimator = WrenchEstimator(make_model(description, method, model_path), output_filter=wrench_filter)
     if estimator.needs_actuators and (bag.actuator_current is None or bag.actuator_pwm is None):
         raise BagError(f'{path}: the model needs servo current and PWM, and the bag has no '
                        f'{names.bag_topic(names.ACTUATOR_CURRENT)} / {names.bag_topic(names.ACTUATOR_PWM)}')
     wrench, valid = estimator.estimate_batch(bag.joints, bag.actuator_current, bag.actuator_pwm,
-                                             counted=bag.unmapped)
+                                             counted=bag.unmapped, stamps_ns=bag.stamps_ns)
     return BagEstimate(bag, wrench, valid, Counter(bag.rejected) + estimator.dropped)
 
 

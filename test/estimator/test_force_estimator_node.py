@@ -8,15 +8,20 @@ from rcl_interfaces.srv import DescribeParameters
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from force_estimator.analytical import AnalyticalModel
+from force_estimator.contact import ContactForces
+from force_estimator.filters import output_filters
 from gripper_model.description import load_description
 from msg_conventions import names
-from msg_conventions.ros import ns_to_stamp
+from msg_conventions.contact import contact_arrays
+from msg_conventions.ros import ns_to_stamp, stamp_to_ns
 from phri_tools.offline import estimate_bag
 from phri_tools.replay import Replayer, joint_state_messages
 from test.support.paths import REAL_BAGS
 from test.support.rosutil import NodeProcess
 
 NODE = 'force_estimator.node'
+FOUR = load_description('taislab_4f_compliant')
 READY = 'estimating the interaction wrench'
 
 
@@ -38,6 +43,38 @@ def test_replayed_recording_gives_what_phri_estimate_gives(estimator):
     online = np.array([result.wrenches[s][:3] for s in offline.bag.stamps_ns])
     np.testing.assert_allclose(online, offline.wrench, rtol=1e-12, atol=1e-12)
     assert {w[3] for w in result.wrenches.values()} == {names.DEFAULT_FRAME}
+
+
+def test_the_kalman_filter_over_topics_gives_what_phri_estimate_gives_and_filters_the_contact_forces():
+    """filter:=kalman: the replayed recording's interaction_wrench is the offline estimate with
+    the same filter, and contact_forces the offline contact forces through theirs."""
+    bag = REAL_BAGS / 'interY1'
+    offline = estimate_bag(bag, FOUR, output_filter='kalman')
+    contact_filter = output_filters(FOUR.name, 4, 'kalman')[1]
+    contacts = np.hstack(ContactForces(AnalyticalModel(FOUR), output_filter=contact_filter).batch(
+        offline.bag.joints, offline.bag.stamps_ns))
+    unfiltered = np.hstack(ContactForces(AnalyticalModel(FOUR)).batch(offline.bag.joints))
+    received = {}
+    with NodeProcess(NODE, {'gripper': FOUR.name, 'filter': 'kalman'}) as proc:
+        assert proc.wait_for_output(READY), proc.text()
+        assert 'filter kalman' in proc.text()
+        with Replayer() as replayer:
+            replayer.node.create_subscription(
+                JointState, names.CONTACT_FORCES,
+                lambda m: received.__setitem__(stamp_to_ns(m.header.stamp), contact_arrays(m.name, m.effort, 4)),
+                10)
+            assert replayer.wait_for_estimator()
+            result = replayer.replay(joint_state_messages(bag), speed=0.0)
+            while len(received) < len(result.wrenches):
+                replayer.spin_for(0.05)
+        assert proc.stop() == 0, proc.text()
+    stamps = offline.bag.stamps_ns
+    assert sorted(result.wrenches) == sorted(stamps.tolist())
+    online = np.array([result.wrenches[s][:3] for s in stamps])
+    np.testing.assert_allclose(online, offline.wrench, rtol=1e-12, atol=1e-12)
+    online_contacts = np.array([np.concatenate(received[s]) for s in stamps])
+    np.testing.assert_allclose(online_contacts, contacts, rtol=1e-12, atol=1e-12)
+    assert np.abs(online_contacts - unfiltered).max() > 0.01       # filtered, not the raw forces
 
 
 def _sample(stamp_ns, positions, joint_names=names.joint_names(4)):
@@ -119,7 +156,7 @@ def test_parameters_are_declared_with_descriptions(estimator):
     with Replayer() as replayer:
         client = replayer.node.create_client(DescribeParameters, 'force_estimator/describe_parameters')
         assert client.wait_for_service(timeout_sec=10)
-        wanted = ['gripper', 'method', 'model_path', 'frame_id', 'tare_window']
+        wanted = ['gripper', 'method', 'model_path', 'frame_id', 'tare_window', 'filter', 'filter_window']
         future = client.call_async(DescribeParameters.Request(names=wanted))
         while not future.done():
             replayer.executor.spin_once(timeout_sec=0.1)
@@ -134,6 +171,8 @@ def test_parameters_are_declared_with_descriptions(estimator):
     ({'method': 'telepathy'}, "unknown method 'telepathy'"),
     ({'gripper': 'no_such_gripper'}, "unknown gripper 'no_such_gripper'"),
     ({'gripper': 'uma_2f_rigid'}, 'the analytical model needs one'),
+    ({'filter': 'median'}, "unknown filter 'median'"),
+    ({'filter': 'kalman', 'gripper': 'uma_2f_rigid'}, "no Kalman noises fitted for gripper 'uma_2f_rigid'"),
 ])
 def test_a_configuration_it_cannot_run_is_a_clear_startup_error(params, message):
     proc = NodeProcess(NODE, params)

@@ -38,6 +38,7 @@ def assert_fatal(run: hostile.Run, *needles: str):
     ('force_estimator', 'diagnostics_period:=0.0', ["parameter 'diagnostics_period'", 'within [0.01, 3600] s']),
     ('force_estimator', 'tare_window:=lots', ["parameter 'tare_window'", 'expected an integer', "'lots'"]),
     ('force_estimator', 'tare_window:=0', ["parameter 'tare_window'", 'within [1, 100000]']),
+    ('force_estimator', 'filter_window:=0', ["parameter 'filter_window'", 'within [1, 1000]']),
     ('force_estimator', 'gripper:=42', ["parameter 'gripper'", 'expected a string']),
     ('gripper_driver', 'baud:=fast', ["parameter 'baud'", 'expected an integer', "'fast'"]),
     ('gripper_driver', 'baud:=9999999999', ["parameter 'baud'", 'within [0, 1.2e+07]']),
