@@ -11,6 +11,9 @@ names), so an exclusion cannot silently move to another mutant when the code cha
 
     .venv/bin/python -m bench.mutation            # the whole run (about 20 minutes)
     .venv/bin/python -m bench.mutation --report   # re-score the last run's mutants/
+    .venv/bin/python -m bench.mutation --modules compliance_controller/safety.py [--all]
+        # while writing tests: those modules only (--all: every mutant, not the sample);
+        # the report goes to mutants/report.md, bench/results/mutation.md is left alone
 """
 import argparse
 import contextlib
@@ -137,9 +140,13 @@ class ModuleScore:
         return 100.0 * self.killed / self.counted if self.counted else 100.0
 
 
-def score(results, chosen: set[str], equivalent) -> tuple[dict[str, ModuleScore], list]:
+def score(results, chosen: set[str], equivalent, modules=None) -> tuple[dict[str, ModuleScore], list]:
+    """The modules' scores (all of them, or `modules`) and the equivalence entries that did
+    not apply to a mutant run."""
     rows, applied = {}, set()
     for module, codes in results.items():
+        if modules is not None and module not in modules:
+            continue
         row = rows[module] = ModuleScore(len(codes))
         for name in sorted((n for n in codes if n in chosen), key=_natural):
             code = codes[name]
@@ -157,7 +164,8 @@ def score(results, chosen: set[str], equivalent) -> tuple[dict[str, ModuleScore]
             row.survivors.append((name, STATUS.get(code, f'exit {code}'), diff))
     generated = {name for codes in results.values() for name in codes}
     stale = [(name, 'no such mutant' if name not in generated else 'killed now, or its mutant changes another line')
-             for name in equivalent if name not in applied and (name in chosen or name not in generated)]
+             for name in equivalent if name not in applied
+             and (name in chosen or (name not in generated and modules is None))]
     return rows, stale
 
 
@@ -229,24 +237,43 @@ def _load() -> str:
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--report', action='store_true', help="re-score the last run's mutants/ only")
+    parser.add_argument('--modules', nargs='+', metavar='PATH',
+                        help='only these modules (paths as in setup.cfg); the report goes to mutants/report.md')
+    parser.add_argument('--all', action='store_true', help='with --modules: every mutant, not the sample')
     args = parser.parse_args(argv)
+    if args.all and not args.modules:
+        parser.error('--all needs --modules (the whole run samples, to fit its 20 minutes)')
     before = _load()
     start = time.monotonic()
     if args.report:
         chosen = json.loads((MUTANTS / 'chosen.json').read_text())
         run = json.loads((MUTANTS / 'run.json').read_text())
         elapsed, before, after = run['elapsed'], run['load_before'], run['load_after']
+        every = run.get('all', False)
     else:
         revision = source_revision()
         generated = generate_mutants()
         (MUTANTS / 'source.txt').write_text(revision + '\n')
-        chosen = [name for module, names in generated.items() for name in sample(names, cap_of(module))]
+        unknown = set(args.modules or ()) - set(generated)
+        if unknown:
+            sys.exit(f'not a mutated module: {", ".join(sorted(unknown))} (setup.cfg [mutmut] only_mutate)')
+        chosen = [name for module, names in generated.items() if not args.modules or module in args.modules
+                  for name in (names if args.all else sample(names, cap_of(module)))]
         run_mutmut(chosen)
         elapsed, after = time.monotonic() - start, _load()
+        every = args.all
         (MUTANTS / 'run.json').write_text(json.dumps({'elapsed': elapsed, 'load_before': before,
-                                                      'load_after': after}))
-    rows, stale = score(load_results(), set(chosen), load_equivalent())
-    write_results('mutation', 'Mutation testing of the ROS-free cores', report(rows, stale, elapsed, (before, after)))
+                                                      'load_after': after, 'all': every}))
+    results = load_results()
+    modules = {module for module, codes in results.items() if any(name in codes for name in chosen)}
+    whole = modules == set(results) and not every
+    rows, stale = score(results, set(chosen), load_equivalent(), None if whole else modules)
+    lines = report(rows, stale, elapsed, (before, after))
+    if whole:
+        write_results('mutation', 'Mutation testing of the ROS-free cores', lines)
+    else:
+        (MUTANTS / 'report.md').write_text('\n'.join(lines) + '\n')
+        print('\n'.join(lines))
     killed = sum(row.killed for row in rows.values())
     counted = sum(row.counted for row in rows.values())
     below = [module for module, row in rows.items() if row.percent < target_of(module)]

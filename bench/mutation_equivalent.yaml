@@ -10,3 +10,63 @@ phri_tools.metrics.x_axis_metrics__mutmut_37:
     The deviations of the truth sum to zero, so adding the constant 2 mean(e) to the
     estimate's deviations adds 2 mean(e) * mean(t - mean(t)) = 0 to the covariance: the same
     correlation up to rounding (the tests compare to 1e-12).
+compliance_controller.law.xǁComplianceLawǁreset__mutmut_11:
+  line: "self.moving = np.zeros(3, )   # past the deadband, not yet below its release"
+  reason: >-
+    A float 0.0 where a bool False was: np.where reads both as false, and the first step
+    replaces the array by the bool result of `enabled & (magnitude > threshold)`.
+compliance_controller.law.xǁComplianceLawǁrun__mutmut_3:
+  line: "wrenches = np.asarray(wrenches, dtype=None)"
+  reason: >-
+    run() hands each row to step(), which converts it to float itself; an integer array
+    gives the same floats there.
+compliance_controller.law.xǁComplianceLawǁstep__mutmut_6:
+  line: "wrench = np.asarray(wrench, )"
+  reason: >-
+    The wrench's only use is `wrench - self.filtered`, with a float array: integers or
+    floats, the difference is the same float array.
+compliance_controller.law.xǁComplianceLawǁstep__mutmut_24:
+  line: "enabled = np.asarray(p.enabled, )"
+  reason: >-
+    ComplianceParams.enabled is a tuple of Python bools, which numpy makes a bool array
+    with or without dtype=bool.
+compliance_controller.safety.x_loosening__mutmut_15:
+  line: "quantity = name.rsplit('.', 2)[-1]"
+  reason: >-
+    The last element of rsplit is the text after the last dot whatever the maxsplit (>= 1):
+    the same quantity for every name.
+compliance_controller.safety.x_loosening__mutmut_20:
+  line: "if quantity in LOOSER_WHEN_HIGHER and value >= before:"
+  reason: >-
+    Equal values were skipped two lines above (`value == before: continue`), so >= and >
+    decide alike.
+compliance_controller.safety.xǁRingingMonitorǁreset__mutmut_3:
+  line: "self.sign = np.zeros(4)"
+  reason: >-
+    Only the three axes' entries are ever read or written (indices from a 3-velocity); a
+    fourth zero is never looked at.
+compliance_controller.safety.xǁRingingMonitorǁreset__mutmut_13:
+  line: "self.count = np.zeros(3, dtype=None)"
+  reason: >-
+    Float counts: 0.0, 1.0, 2.0 compare with `reversals` exactly as the integers do.
+compliance_controller.safety.xǁRingingMonitorǁupdate__mutmut_20:
+  line: "growing = 0.0 <= self.last_swing[axis] < self.swing[axis]"
+  reason: >-
+    last_swing is 0 only at an axis' first reversal after a reset (later it is a swing
+    beyond the significance threshold, > 0), and there the count is 1 whether that
+    reversal rings or not (0 + 1, or the restart at 1).
+compliance_controller.safety.xǁSupervisorǁ__init____mutmut_23:
+  line: "self.latest = np.zeros(7)        # the last accepted wrench (Fx Fy Fz Tx Ty Tz)"
+  reason: >-
+    `latest` is read only by enable_refusal after a wrench was accepted (it refuses
+    earlier with 'no wrench accepted yet'), and the first accepted wrench replaces it.
+compliance_controller.safety.xǁSupervisorǁenable_refusal__mutmut_25:
+  line: "wrench_components(self.latest[:4], self.latest[3:]),"
+  reason: >-
+    wrench_components reads force[0] and force[2] only: a fourth element in the force is
+    never read.
+compliance_controller.safety.xǁSupervisorǁon_wrench__mutmut_9:
+  line: "force, torque = np.asarray(force, dtype=float), np.asarray(torque, )"
+  reason: >-
+    Every use of the torque (isfinite, the norm, the concatenation with the float force,
+    wrench_components with dtype=float) gives the same result for an integer array.

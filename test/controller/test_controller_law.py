@@ -211,3 +211,67 @@ def test_run_on_a_recording_gives_the_same_numbers_as_step():
 def test_out_of_range_parameters_are_refused_with_their_name(changes, name):
     with pytest.raises(ParameterError, match=name):
         ComplianceParams().with_changes(**changes)
+
+
+def test_the_command_frame_rotation_is_rz_ry_rx_for_any_angles():
+    def rx(a):
+        return np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+
+    def ry(a):
+        return np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])
+
+    def rz(a):
+        return np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+
+    for roll, pitch, yaw in ((0.3, -0.7, 1.1), (-2.0, 1.2, -0.4), (1.0, 0.5, 2.5)):
+        rotation = ComplianceParams(command_frame_rpy=(roll, pitch, yaw)).rotation
+        np.testing.assert_allclose(rotation, rz(yaw) @ ry(pitch) @ rx(roll), rtol=0, atol=1e-15)
+        law = ComplianceLaw(ComplianceParams(command_frame_rpy=(roll, pitch, yaw)))
+        axis_velocity = np.array([0.01, 0.02, 0.03])
+        twist = law.twist(axis_velocity)
+        np.testing.assert_allclose(twist[:3], rotation @ [0.01, 0.0, 0.02], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(twist[3:], rotation @ [0.0, 0.0, 0.03], rtol=0, atol=1e-15)
+
+
+def test_an_angular_speed_limit_lowered_at_run_time_is_reached_at_the_stop_deceleration():
+    law = ComplianceLaw(ComplianceParams(max_travel_angle=math.pi))
+    assert steady(law, [0.0, 0.0, 30.0], n=100)[5] == pytest.approx(0.5)
+    law.set_params(ComplianceParams(max_angular_speed=0.1, max_travel_angle=math.pi))
+    speeds = [0.5] + [law.step([0.0, 0.0, 30.0], DT)[5] for _ in range(12)]
+    steps = -np.diff(speeds)
+    assert np.all(steps <= STOP_ANGULAR_DECEL * DT * (1 + 1e-9))     # no step down at once
+    assert steps[0] == pytest.approx(STOP_ANGULAR_DECEL * DT)        # but at the stop deceleration
+    assert speeds[-1] == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize('torque', [30.0, -30.0])
+def test_travel_bound_holds_in_any_direction_the_turned_frame_moves(torque):
+    # Pushing along the gripper's X while it turns: the motion bends in the world, the
+    # bound holds on the distance whichever way the frame points when it is reached.
+    params = ComplianceParams(max_travel=0.05, max_travel_angle=math.pi)
+    law = ComplianceLaw(params)
+    distances = []
+    for _ in range(600):
+        law.step([150.0, 0.0, torque], DT)
+        distances.append(np.linalg.norm(law.position))
+    # Two discretisation terms, no more: the frame turns by w dt within a step (v dt w dt,
+    # as in test_travel_integrates_the_turning_frame_and_bounds_the_angle), and a straight
+    # step of v dt along the bound's circle of radius R ends (v dt)^2 / (2 R) outside it.
+    v_dt, w_dt = params.max_linear_speed * DT, params.max_angular_speed * DT
+    assert max(distances) <= params.max_travel + v_dt * w_dt + v_dt ** 2 / (2 * params.max_travel)
+    assert max(distances) > params.max_travel - 1e-3                # and it got there
+    assert abs(law.yaw) > 1.0 and abs(law.position[1]) > 0.01      # it turned, and moved in world Y
+
+
+@pytest.mark.parametrize('changes, message', [
+    ({'gain': (0.002, 0.002)}, 'gain needs 3 values'),
+    ({'enabled': (True, False, True, True)}, None),
+    ({'command_frame_rpy': (0.0, 0.0)}, 'command_frame_rpy must be 3 finite angles'),
+    ({'command_frame_rpy': (0.0, math.nan, 0.0)}, 'command_frame_rpy must be 3 finite angles'),
+])
+def test_malformed_tuples_are_refused_with_a_parameter_error(changes, message):
+    if message is None:
+        ComplianceParams().with_changes(**changes)     # enabled is not a per-axis range
+        return
+    with pytest.raises(ParameterError, match=message):
+        ComplianceParams().with_changes(**changes)

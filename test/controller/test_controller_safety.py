@@ -6,7 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from compliance_controller.law import STOP_ANGULAR_DECEL, STOP_LINEAR_DECEL, STOP_TIME, ComplianceLaw, ComplianceParams
+from compliance_controller.law import (
+    STOP_ANGULAR_DECEL,
+    STOP_LINEAR_DECEL,
+    STOP_TIME,
+    ComplianceLaw,
+    ComplianceParams,
+    ParameterError,
+)
 from compliance_controller.safety import (
     CLOCK_JUMP,
     DISABLED,
@@ -16,6 +23,7 @@ from compliance_controller.safety import (
     LATCHED,
     MAX_STAMP_LEAD,
     NON_FINITE,
+    OSCILLATION,
     RUNNING,
     SECOND_PUBLISHER,
     STAMP_IN_FUTURE,
@@ -26,6 +34,8 @@ from compliance_controller.safety import (
     TWIST_PUBLISHERS,
     WRENCH_PUBLISHERS,
     WRONG_FRAME,
+    Ramp,
+    RingingMonitor,
     SafetyLimits,
     Supervisor,
     loosening,
@@ -337,3 +347,237 @@ def test_sim_time_jumping_ahead_at_once_is_a_jump_too():
     b.ros_ns += 10**9                             # a seek: +1 s of /clock in one step
     command = b.tick()
     assert b.sv.faults[CLOCK_JUMP] == 1 and command.reason == CLOCK_JUMP
+
+
+# -- the ringing monitor ----------------------------------------------------------------------
+SPEED_LIMITS = np.array([0.2, 0.2, 0.5])      # ComplianceParams' defaults (vx, vz, wz)
+
+
+def reversals(monitor, period, amplitudes, axis=0, start=0.0):
+    """Feed one velocity per half period on `axis`, alternating in sign; the update results."""
+    found = []
+    for k, amplitude in enumerate(amplitudes):
+        velocity = np.zeros(3)
+        velocity[axis] = amplitude if k % 2 == 0 else -amplitude
+        found.append(monitor.update(start + k * period, velocity, SPEED_LIMITS))
+    return found
+
+
+@pytest.mark.parametrize('axis', [0, 1, 2])
+def test_ringing_is_two_fast_reversals_of_a_significant_velocity(axis):
+    # 0.25 s half periods (2 Hz, within the 0.5 s half period): the first reversal counts
+    # one, the second is the ringing, on any axis; then the count starts again.
+    monitor = RingingMonitor()
+    speed = 0.5 * SPEED_LIMITS[axis]
+    assert reversals(monitor, 0.25, [speed] * 5, axis) == [False, False, True, False, True]
+    # the same oscillation below 5 % of the speed limit is noise, not ringing
+    quiet = RingingMonitor()
+    assert not any(reversals(quiet, 0.25, [0.04 * SPEED_LIMITS[axis]] * 9, axis))
+
+
+def test_a_person_guiding_back_and_forth_once_a_second_is_not_ringing():
+    monitor = RingingMonitor()
+    assert not any(reversals(monitor, 1.0, [0.1] * 12))            # steady swings
+    assert not any(reversals(RingingMonitor(), 2.5, [0.05, 0.06, 0.07, 0.08, 0.09, 0.1]))   # too slow
+
+
+def test_a_growing_oscillation_slower_than_the_half_period_is_ringing():
+    # 1 s half periods are a person's pace unless each swing is larger than the one before:
+    # the first reversal counts one, the second (growing) is the ringing.
+    assert reversals(RingingMonitor(), 1.0, [0.05, 0.06, 0.07]) == [False, False, True]
+    assert reversals(RingingMonitor(), 1.0, [0.07, 0.06, 0.05]) == [False, False, False]
+
+
+def test_a_ringing_loop_halves_the_gains_once_then_a_second_ringing_stops_it():
+    # 15 N alternating every quarter second: 0.03 m/s, and 0.015 m/s at half the gain, both
+    # beyond 5 % of the 0.2 m/s limit.
+    b = Bench()
+    b.running(15.0)
+    gain = ComplianceParams().gain[0]
+    law = b.sv.law
+
+    def swing(fx):
+        """Hold fx for a quarter second (25 wrenches): the filtered force follows it."""
+        return b.stream(25, fx)
+
+    swing(-15.0)                                # the first reversal, 0.5 s after the start
+    assert law.gain_scale == 1.0
+    swing(15.0)                                 # a second one a quarter second later: ringing
+    assert law.gain_scale == 0.5 and b.sv.state == RUNNING
+    assert ('ringing', 'the loop rings: gains lowered to 50% until the next enable') in b.sv.events
+    assert law.velocity[0] == pytest.approx(0.5 * gain * 15.0, rel=1e-2)
+    commands = swing(-15.0) + swing(15.0)
+    assert b.sv.state == STOPPING and b.sv.stop_reason == OSCILLATION
+    assert b.sv.faults[OSCILLATION] == 1
+    stop = next(c for c in commands if c.reason == OSCILLATION)
+    assert stop.stamp_ns is None
+    while b.sv.state == STOPPING:
+        b.tick()
+    assert b.sv.state == LATCHED
+    b.stream(10, 0.0)
+    assert b.sv.set_enabled(True, b.mono)[0]
+    assert law.gain_scale == 1.0                # the next enable starts at the full gains
+
+
+# -- the state machine's corners -------------------------------------------------------------
+def test_a_fault_during_a_fault_stop_stays_latched_and_one_during_disable_stays_disabled():
+    b = Bench()
+    b.running(10.0)
+    b.wrench(10.0, frame='other')               # a stop ramp toward latched
+    assert b.sv.state == STOPPING
+    command = b.wrench(math.nan)                # garbage while stopping: zero at once
+    assert command.reason == NON_FINITE and np.array_equal(command.twist, np.zeros(6))
+    assert b.sv.state == LATCHED
+    b2 = Bench()
+    b2.running(10.0)
+    b2.sv.set_enabled(False, b2.mono)
+    assert b2.sv.state == STOPPING
+    command = b2.wrench(math.nan)
+    assert np.array_equal(command.twist, np.zeros(6)) and b2.sv.state == DISABLED
+
+
+@pytest.mark.parametrize('component', ['fx', 'fy', 'fz', 'tx', 'ty', 'tz'])
+def test_a_non_finite_value_in_any_of_the_six_components_stops_at_once(component):
+    b = Bench()
+    b.running(10.0)
+    force, torque = [10.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    index = 'xyz'.index(component[1])
+    (force if component[0] == 'f' else torque)[index] = math.nan
+    b.advance(DT)
+    command = b.sv.on_wrench(force, torque, FRAME, b.ros_ns, b'estimator', b.ros_ns, b.mono)
+    assert command.reason == NON_FINITE and np.array_equal(command.twist, np.zeros(6))
+    assert command.stamp_ns is None and b.sv.state == LATCHED
+
+
+def test_disable_from_latched_sends_one_zero_stamped_now_and_disable_twice_is_a_no_op():
+    b = Bench()
+    b.running(10.0)
+    b.wrench(70.0)
+    assert b.sv.state == LATCHED
+    ok, message, command = b.sv.set_enabled(False, b.mono)
+    assert (ok, message) == (True, 'disabled') and b.sv.state == DISABLED
+    assert np.array_equal(command.twist, np.zeros(6)) and command.stamp_ns is None and command.reason == 'disable'
+    assert b.sv.set_enabled(False, b.mono) == (True, 'already disabled', None)
+    b.stream(10, 0.0)
+    assert b.sv.set_enabled(True, b.mono)[:2] == (True, 'enabled')
+    assert b.sv.set_enabled(True, b.mono) == (True, 'already enabled', None)
+
+
+def test_enable_while_stopping_is_refused_with_the_stop_reason():
+    b = Bench()
+    b.running(10.0)
+    b.wrench(10.0, frame='other')
+    ok, message, command = b.sv.set_enabled(True, b.mono)
+    assert not ok and message == f'refused: still stopping ({WRONG_FRAME})' and command is None
+
+
+def test_enable_refusals_name_the_axis_and_its_reading():
+    b = Bench()
+    b.stream(10, 0.0, 0.0, 0.5)
+    assert b.sv.enable_refusal(b.mono) == 'torque_z reads 0.50, outside its deadband 0.1: let go first'
+    b.stream(10, -3.0)
+    assert b.sv.enable_refusal(b.mono) == 'force_x reads -3.00, outside its deadband 1.5: let go first'
+
+
+def test_enable_needs_input_no_older_than_max_input_age():
+    # Binary-exact times: a wrench exactly max_input_age ago is still input; a moment later not.
+    limits = SafetyLimits(max_input_age=0.125)
+    sv = Supervisor(ComplianceLaw(), limits, FRAME)
+    mono, ros = 64.0, EPOCH_NS
+    for k in range(ENABLE_MIN_ACCEPTED):
+        sv.on_wrench((0, 0, 0), (0, 0, 0), FRAME, ros + k, b'estimator', ros + k, mono)
+    assert sv.enable_refusal(mono + 0.125) == ''
+    assert sv.enable_refusal(mono + 0.126).startswith('no wrench accepted for 0.13 s')
+
+
+def test_a_restarted_estimator_must_be_silent_for_longer_than_max_input_age():
+    limits = SafetyLimits(max_input_age=0.125)
+    sv = Supervisor(ComplianceLaw(), limits, FRAME)
+    mono, ros = 64.0, EPOCH_NS
+    sv.on_wrench((0, 0, 0), (0, 0, 0), FRAME, ros, b'old', ros, mono)
+    sv.on_wrench((0, 0, 0), (0, 0, 0), FRAME, ros + 125_000_000, b'new', ros + 125_000_000, mono + 0.125)
+    assert sv.rejected[SECOND_PUBLISHER] == 1            # exactly max_input_age: not yet silent
+    sv.on_wrench((0, 0, 0), (0, 0, 0), FRAME, ros + 126_000_000, b'new', ros + 126_000_000, mono + 0.126)
+    assert sv.rejected[SECOND_PUBLISHER] == 1 and sv.publisher == b'new'
+
+
+def test_a_clock_step_of_the_tolerance_is_no_jump_and_beyond_it_is():
+    for step_ns, jumps in ((20_000_000, 0), (20_000_001, 1)):
+        sv = Supervisor(ComplianceLaw(), LIMITS, FRAME)
+        sv.on_tick(EPOCH_NS, 64.0)
+        sv.on_tick(EPOCH_NS + step_ns, 64.0)          # the ROS clock moved, monotonic did not
+        assert sv.rejected[CLOCK_JUMP] == jumps, step_ns
+
+
+def test_sim_time_at_real_time_with_gaps_between_callbacks_is_no_jump():
+    # /clock at real time, the callbacks 60 ms apart (a loaded machine): no jump, no stop.
+    b = Bench(sim_time=True)
+    b.running(5.0)
+    for _ in range(10):
+        b.advance(0.06)
+        b.sv.on_tick(b.ros_ns, b.mono)
+        b.sv.on_wrench((5.0, 0, 0), (0, 0, 0), FRAME, b.ros_ns, b'estimator', b.ros_ns, b.mono)
+    assert b.sv.faults[CLOCK_JUMP] == 0 and b.sv.state == RUNNING
+
+
+def test_a_stamp_that_does_not_advance_says_by_how_much():
+    b = Bench()
+    b.stream(3, 0.0)
+    b.wrench(stamp_ns=b.stamp_ns - 10_000_000)
+    assert b.sv.events[-1] == (STAMP_NOT_ADVANCING, 'stamp -0.010000000 s after the last accepted one')
+
+
+def test_publisher_faults_are_counted_and_reported_together():
+    b = Bench()
+    b.running(10.0)
+    b.sv.set_graph(wrench_publishers=2, twist_publishers=2)
+    assert b.sv.rejected[WRENCH_PUBLISHERS] == 1 and b.sv.rejected[TWIST_PUBLISHERS] == 1
+    assert (WRENCH_PUBLISHERS, '2 publishers on the wrench topic') in b.sv.events
+    assert b.sv.graph_error() == ('2 publishers on the wrench topic; '
+                                  '1 other publisher(s) on the twist topic')
+    b.sv.set_graph(2, 2)                          # the same faults again: not counted twice
+    assert b.sv.rejected[WRENCH_PUBLISHERS] == 1
+
+
+def test_limits_changed_at_run_time_apply_to_the_next_wrench():
+    b = Bench()
+    b.running(30.0)                               # 30 N: within the 60 N default
+    assert b.sv.state == RUNNING
+    tighter = LIMITS.with_changes(force_limit=20.0)
+    assert (tighter.force_limit, tighter.torque_limit, tighter.max_input_age) == (
+        20.0, LIMITS.torque_limit, LIMITS.max_input_age)
+    b.sv.set_limits(tighter)
+    command = b.wrench(30.0)
+    assert command.reason == FORCE_LIMIT and b.sv.state == LATCHED
+    b2 = Bench()
+    b2.running(1.0)
+    b2.sv.set_limits(LIMITS.with_changes(torque_limit=0.2))
+    assert b2.wrench(1.0, tx=0.3).reason == TORQUE_LIMIT
+
+
+@pytest.mark.parametrize('name, value', [('max_input_age', 1.0), ('force_limit', 200.0),
+                                         ('torque_limit', math.nan)])
+def test_safety_limits_out_of_range_are_refused_with_their_name(name, value):
+    with pytest.raises(ParameterError, match=f'^{name} = '):
+        SafetyLimits(**{name: value})
+    with pytest.raises(ParameterError, match=f'^{name} = '):
+        LIMITS.with_changes(**{name: value})
+
+
+def test_the_stop_ramp_ends_exactly_at_its_duration_and_a_zero_ramp_is_zero_at_once():
+    ramp = Ramp(64.0, np.array([0.2, 0.0, 0.5]), 0.0625, LATCHED)
+    assert ramp.at(64.03125) == pytest.approx([0.1, 0.0, 0.25])
+    assert not ramp.done(64.0624) and ramp.done(64.0625)
+    assert np.array_equal(ramp.at(64.0625), np.zeros(3))
+    still = Ramp(64.0, np.zeros(3), 0.0, LATCHED)
+    assert np.array_equal(still.at(64.0), np.zeros(3)) and still.done(64.0)
+
+
+def test_loosening_reasons_name_the_parameter_and_tightening_the_other_way_is_none():
+    old = {'deadband_release': 0.5, 'force_x.deadband': 0.0, 'force_x.enabled': True, 'lowpass_cutoff_hz': 5.0}
+    reasons = loosening(old, {'deadband_release': 0.4, 'force_x.deadband': 0.0,
+                              'force_x.enabled': True, 'lowpass_cutoff_hz': 5.0})
+    assert reasons == ['deadband_release 0.5 -> 0.4 moves a stop threshold']
+    # a deadband widened from zero and an axis switched off tighten safety
+    assert loosening(old, {'force_x.deadband': 1.0, 'force_x.enabled': False}) == []
+    assert loosening(old, {'force_x.deadband': 1.0, 'force_x.enabled': False, 'unknown': 3.0}) == []
