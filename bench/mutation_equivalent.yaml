@@ -70,3 +70,29 @@ compliance_controller.safety.xǁSupervisorǁon_wrench__mutmut_9:
   reason: >-
     Every use of the torque (isfinite, the norm, the concatenation with the float force,
     wrench_components with dtype=float) gives the same result for an integer array.
+force_estimator.estimator.x_out_of_range_detail__mutmut_6:
+  line: "for finger, row in enumerate(np.asarray(joints, )):"
+  reason: >-
+    The joints reach it as a float array (the estimator refused the sample from the same
+    array); without dtype=float numpy keeps those floats, and the bounds comparison and
+    the {:.4g} format read an integer the same way.
+force_estimator.estimator.xǁWrenchEstimatorǁ_plausible__mutmut_16:
+  line: "ok = bool((current >= limits.current[0]).all() and (current < limits.current[1]).all()"
+  reason: >-
+    _plausible is only estimate_one's fast path: a sample it calls implausible is judged
+    again by row_causes, which accepts a current on its bound (as the test of the bounds
+    shows). Stricter here, the same result, a little slower.
+force_estimator.estimator.xǁWrenchEstimatorǁestimate_one__mutmut_2:
+  line: "cause = '' if (self._plausible(joints, current, pwm)) and False else str(self.row_causes(joints, current, pwm))"
+  reason: >-
+    Without the fast path every sample goes through row_causes, which gives '' for a
+    plausible sample: the same causes, a little slower.
+force_estimator.estimator.xǁWrenchEstimatorǁgrasping__mutmut_8:
+  line: "distal = np.asarray(joints, None)[:, self.joint_roles.index('distal')]"
+  reason: >-
+    The joints are float angles; numpy keeps them float without the dtype, and the
+    comparison with the threshold is the same.
+force_estimator.estimator.xǁWrenchEstimatorǁtare__mutmut_25:
+  line: "f'Tz {spread[2]:.3f} N·m over the window; at most {TARE_MAX_SPREAD[1]:g} N, '"
+  reason: >-
+    TARE_MAX_SPREAD[0] and [1] are both 1.0 N (Fx and Fz): the message reads the same.

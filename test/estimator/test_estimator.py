@@ -2,9 +2,13 @@
 import numpy as np
 import pytest
 
-from force_estimator.estimator import AnalyticalEstimate, EstimatorError, SampleRejected, WrenchEstimator
+from force_estimator.estimator import AnalyticalEstimate, EstimatorError, SampleRejected, WrenchEstimator, make_model
+from force_estimator.learned import save_model
+from force_estimator.training import Recording, fit
+from gripper_driver.sim.simulator import Realism
 from gripper_model.description import load_description
 from phri_tools.bagio import read_gripper_bag
+from phri_tools.synth import simulate
 from test.support.paths import REAL_BAGS
 
 FOUR = load_description('taislab_4f_compliant')
@@ -77,3 +81,99 @@ def test_a_joint_on_its_physical_bound_is_estimated_and_one_beyond_is_refused_by
                                           f'outside its physical range [{low[column]:g}, {high[column]:g}]')
             _, valid = estimator.estimate_batch(edge[None])
             assert not valid.any()
+
+
+# -- a model that reads the servos: current and PWM are validated and reach it ---------------
+TWO = load_description('uma_2f_rigid')
+
+
+def _recording(seed, profile, seconds=4.0):
+    run = simulate(TWO, profile, seed, Realism.full(), seconds, 50.0)
+    return Recording(f'{profile}{seed}', run.joints, run.current, run.pwm, run.wrench, None, run.stamps_ns)
+
+
+@pytest.fixture(scope='module')
+def servo_model():
+    model = fit([_recording(21, 'cross'), _recording(22, 'circle')], TWO, 'learned', 'linear')
+    assert model.needs_actuators
+    return model
+
+
+@pytest.fixture(scope='module')
+def servo_run():
+    return simulate(TWO, 'cross', 5, Realism.full(), 2.0, 50.0)
+
+
+def test_current_and_pwm_reach_the_model_one_sample_at_a_time_as_in_a_batch(servo_model, servo_run):
+    run = servo_run
+    batch, valid = WrenchEstimator(servo_model).estimate_batch(run.joints, run.current, run.pwm)
+    assert valid.all()
+    np.testing.assert_array_equal(batch, servo_model.predict_batch(run.joints, run.current, run.pwm))
+    one = WrenchEstimator(servo_model)
+    online = np.array([one.estimate_one(j, c, p) for j, c, p in zip(run.joints, run.current, run.pwm)])
+    np.testing.assert_allclose(online, batch, rtol=0, atol=1e-9)
+    # the servo signals matter: the same joints with other currents give another wrench
+    other = WrenchEstimator(servo_model).estimate_batch(run.joints, run.current * 0.5, run.pwm)[0]
+    assert np.abs(other - batch).max() > 1e-3
+
+
+def test_a_servo_value_that_is_not_finite_or_beyond_its_limits_is_refused(servo_model, servo_run):
+    run = servo_run
+    limits = TWO.limits
+    joints, current, pwm = run.joints[10], run.current[10].copy(), run.pwm[10].copy()
+    for signal, bounds in (('current', limits.current), ('pwm', limits.pwm)):
+        for finger in range(TWO.n_fingers):
+            for bound, beyond in ((bounds[0], -np.inf), (bounds[1], np.inf)):
+                values = {'current': current.copy(), 'pwm': pwm.copy()}
+                values[signal][finger] = bound                        # on the bound: a measurement
+                estimator = WrenchEstimator(servo_model)
+                estimator.estimate_one(joints, values['current'], values['pwm'])
+                assert estimator.valid_rows(joints[None], values['current'][None], values['pwm'][None]).all()
+                values[signal][finger] = np.nextafter(bound, beyond)
+                with pytest.raises(SampleRejected) as refused:
+                    estimator.estimate_one(joints, values['current'], values['pwm'])
+                assert str(refused.value) == ('out_of_range: servo current or PWM outside [-3, 3] A / [-1, 1]')
+                assert not estimator.valid_rows(joints[None], values['current'][None], values['pwm'][None]).any()
+                values[signal][finger] = np.nan
+                with pytest.raises(SampleRejected) as refused:
+                    estimator.estimate_one(joints, values['current'], values['pwm'])
+                assert refused.value.cause == 'non_finite'
+    # in a batch: each bad row dropped and counted by its cause
+    currents, pwms = run.current[:4].copy(), run.pwm[:4].copy()
+    currents[1, 0], pwms[2, 1] = np.inf, 2.0
+    estimator = WrenchEstimator(servo_model)
+    wrench, valid = estimator.estimate_batch(run.joints[:4], currents, pwms)
+    assert valid.tolist() == [True, False, False, True]
+    assert estimator.dropped == {'non_finite': 1, 'out_of_range': 1} and estimator.estimated == 2
+    assert np.isnan(wrench[1:3]).all()
+
+
+def test_a_batch_counts_only_the_drops_the_caller_did_not_count(grasps):
+    estimator = WrenchEstimator(AnalyticalEstimate(FOUR))
+    batch = np.repeat(grasps[:1], 6, axis=0)
+    batch[1, 0, 0] = np.nan        # dropped here, counted here
+    batch[2, 0, 0] = np.nan        # dropped by the caller too (its joints could not be mapped)
+    batch[4, 1, 1] = 1e3           # out of range, counted here
+    counted = np.array([False, False, True, False, False, False])
+    _, valid = estimator.estimate_batch(batch, counted=counted)
+    assert valid.tolist() == [True, False, False, True, False, True]
+    assert estimator.dropped == {'non_finite': 1, 'out_of_range': 1}
+    assert estimator.valid_rows(batch).tolist() == valid.tolist()
+
+
+def test_make_model_checks_the_method_the_file_and_the_gripper(tmp_path, servo_model):
+    assert isinstance(make_model(FOUR, 'analytical'), AnalyticalEstimate)
+    with pytest.raises(EstimatorError, match="unknown method 'magic'"):
+        make_model(FOUR, 'magic')
+    with pytest.raises(EstimatorError, match="method 'learned' needs model_path"):
+        make_model(TWO, 'learned')
+    path = save_model(tmp_path / 'servo.npz', servo_model)
+    loaded = make_model(TWO, 'learned', str(path))
+    assert loaded.needs_actuators and loaded.description.name == TWO.name
+    with pytest.raises(EstimatorError, match="a learned model, but method 'hybrid' was asked for"):
+        make_model(TWO, 'hybrid', str(path))
+    with pytest.raises(EstimatorError, match='uma_2f_rigid') as other:
+        make_model(FOUR, 'learned', str(path))       # a model of another gripper
+    assert 'taislab_4f_compliant' in str(other.value)
+    with pytest.raises(EstimatorError):
+        make_model(TWO, 'learned', str(tmp_path / 'missing.npz'))

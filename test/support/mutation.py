@@ -7,13 +7,16 @@ module names; the longest matching prefix applies. Values are pytest node-id pre
 """
 REAL_BAGS_EQUALITY = 'test/estimator/test_real_bags.py::test_analytical_lands_where_the_authors_did'
 SIM = 'test/driver/test_sim_physics.py::'
+ESTIMATOR_SAFETY = 'test/estimator/test_estimator_safety.py::'
 
 TESTS_FOR_MODULE = {
     'gripper_model.description': ['test/model/test_descriptions.py'],
     'gripper_model.kinematics': ['test/model/test_kinematics.py', 'test/estimator/test_analytical.py'],
     'force_estimator.analytical': ['test/estimator/test_analytical.py', f'{REAL_BAGS_EQUALITY}[interT1]',
                                    f'{REAL_BAGS_EQUALITY}[complY1]'],
-    'force_estimator.estimator': ['test/estimator/test_estimator.py'],
+    'force_estimator.estimator': ['test/estimator/test_estimator.py',
+                                  f'{ESTIMATOR_SAFETY}test_tare_is_refused_with_the_hand_open',
+                                  f'{ESTIMATOR_SAFETY}test_tare_of_a_still_grasp_within_the_bound_is_taken'],
     'force_estimator.features': ['test/estimator/test_features.py', 'test/estimator/test_learned_model.py'],
     'force_estimator.learned': ['test/estimator/test_learned_model.py'],
     'force_estimator.regressors': ['test/estimator/test_regressors.py', 'test/estimator/test_learned_model.py'],
