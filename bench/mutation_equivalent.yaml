@@ -96,3 +96,19 @@ force_estimator.estimator.xǁWrenchEstimatorǁtare__mutmut_25:
   line: "f'Tz {spread[2]:.3f} N·m over the window; at most {TARE_MAX_SPREAD[1]:g} N, '"
   reason: >-
     TARE_MAX_SPREAD[0] and [1] are both 1.0 N (Fx and Fz): the message reads the same.
+gripper_driver.link.xǁSerialLinkǁ__init____mutmut_1:
+  line: "now_ns=time.time_ns, reconnect_period: float = 1.5, silence_timeout: float = 1.0,"
+  reason: >-
+    Every SerialLink the package makes gets reconnect_period from the driver node's
+    parameter of that name (serial_backend.serial_backend); the default is never used
+    where a port can go missing.
+gripper_driver.link.xǁSerialLinkǁ__init____mutmut_48:
+  line: "self._open_error_logged = 'XXXX'"
+  reason: >-
+    The last open failure logged, compared with the next one's message; no message of the
+    link is 'XXXX', so the first failure is logged exactly as after ''.
+gripper_driver.link.xǁSerialLinkǁ_run__mutmut_2:
+  line: "failure_logged = 'XXXX'"
+  reason: >-
+    As for _open_error_logged: the first reader failure's message ('serial reader failed:
+    ...') differs from 'XXXX' as from '', so it is logged the same.

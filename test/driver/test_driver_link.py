@@ -1,5 +1,7 @@
 """The serial backend over real pseudo-terminals: the V8 emulator fed from a real recording,
 the C reference device of phri_frame_v1, missing ports, pulled cables, silent devices."""
+import subprocess
+import sys
 import threading
 import time
 
@@ -61,6 +63,7 @@ def test_v8_faults_pulled_cable_and_silence(tmp_path, degrees):
     path = tmp_path / 'ttyV8'
     recorder = Recorder()
     backend = v8_backend(path, recorder)      # started before the port exists
+    link = backend.link                       # (stop() lets go of it)
     assert wait_for(lambda: any('not available' in m for _, m in recorder.lines), 5)
     failed_opens = set()                      # each failed open stamps last_error_time anew
     assert wait_for(lambda: failed_opens.add(backend.link.last_error_time) or len(failed_opens) >= 4, 5)
@@ -84,6 +87,9 @@ def test_v8_faults_pulled_cable_and_silence(tmp_path, degrees):
         noticed = time.monotonic() - pulled
         assert noticed <= 1.0
         assert any(level == 'error' and 'link lost' in m for level, m in recorder.lines)
+        # nothing can be sent while the port is gone: a clear refusal, not an exception
+        assert backend.link.write(b'0,0,0,0\n') is False
+        assert backend.link.last_error == f'cannot send a command: {path} is not open (waiting_for_port)'
         before = len(recorder.samples)
         port.plug()
         back = time.monotonic()
@@ -95,6 +101,7 @@ def test_v8_faults_pulled_cable_and_silence(tmp_path, degrees):
         port.unplug()
         port.plug()
         assert wait_for(lambda: backend.link.losses == 2 and len(recorder.samples) > before + 5, 2.0)
+        assert backend.link.connects == 3                # the first open and one per loss
 
         # a silent device: reported, and nothing is delivered while it is silent: what
         # arrives after the silence is only lines the device sent after it
@@ -114,6 +121,7 @@ def test_v8_faults_pulled_cable_and_silence(tmp_path, degrees):
 
     sent = {v8_expected(line) for line in emulator.sent}
     delivered = recorder.flat()
+    assert link.samples == len(delivered)       # the count /diagnostics reports
     assert all(s in sent for s in delivered), 'a delivered sample is not a line the device sent'
     stamps = [s.stamp_ns for s in recorder.samples]
     assert all(b > a for a, b in zip(stamps, stamps[1:]))
@@ -185,3 +193,34 @@ def test_c_device_relaxes_when_the_host_goes_silent(tmp_path, frame_device):
         assert recorder.samples[-1].pwm[0] == pytest.approx(0.28)
         backend.link.stop()            # the host dies: no relax, no more heartbeats
         assert wait_for(lambda: device_log(log)[3] == 1, 3.0)
+
+
+def test_a_slow_device_is_not_silent_between_its_lines(tmp_path, degrees):
+    # A device at 10 Hz leaves the port empty for 100 ms between lines, five read timeouts:
+    # the link reports silence only after silence_timeout (1 s) without a byte.
+    path = tmp_path / 'ttyV8slow'
+    port = PtyPort(path)
+    emulator = V8Emulator(port, degrees, rate=10).start()
+    recorder = Recorder()
+    backend = v8_backend(path, recorder)
+    states = set()
+    try:
+        assert wait_for(lambda: states.add(backend.link.state) or len(recorder.samples) >= 8, 10)
+    finally:
+        backend.stop()
+        emulator.stop()
+        port.close()
+    assert SILENT not in states
+    assert not any('silent' in message for _, message in recorder.lines), recorder.lines
+
+
+def test_a_link_left_running_does_not_keep_the_process_alive():
+    # The reader is a daemon thread: a program that exits without stop() still exits.
+    code = ("from gripper_driver.link import SerialLink\n"
+            "from gripper_driver.protocols import make_protocol\n"
+            "link = SerialLink('/nonexistent/ttyX', 500000, make_protocol('taislab_v8', 4), print,"
+            " reconnect_period=0.05)\n"
+            "link.start()\n"
+            "print('started', flush=True)\n")
+    run = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0 and 'started' in run.stdout, run.stderr

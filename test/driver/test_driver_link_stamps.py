@@ -1,6 +1,8 @@
 """How the serial link stamps samples: the time the read returned, less the wire time of
 the sample and of every byte after it in that read (10 bits a byte at the baud rate), so
 each sample of a burst gets the time the device started sending it."""
+import logging
+
 from gripper_driver.link import SerialLink
 from gripper_driver.protocols import make_protocol
 from phri_tools.emulators import v8_line
@@ -25,15 +27,21 @@ def test_each_sample_of_a_burst_is_stamped_when_the_device_began_sending_it():
     starts = [sum(len(line) for line in lines[:k]) for k in range(3)]
     assert [s.stamp_ns for s in samples] == [int(read_ns - (len(burst) - start) * BYTE_NS) for start in starts]
     assert samples[0].stamp_ns == read_ns - len(burst) * 20_000
+    assert link.samples == 3 and link.bytes_received == 2 + len(burst)
 
 
-def test_a_clock_step_back_publishes_nothing_and_a_burst_too_fast_is_stamped_in_between():
+def test_a_clock_step_back_publishes_nothing_and_a_burst_too_fast_is_stamped_in_between(caplog):
     link, samples = link_and_samples()
     line = v8_line([1.0] * 12)
     link._received(line, 5_000_000_000)
     first = samples[0].stamp_ns
-    link._received(line, 4_000_000_000)                 # the clock stepped back: no stamp to give
-    assert len(samples) == 1 and link.parser.dropped['clock_went_back'] == 1
+    with caplog.at_level(logging.INFO, logger='gripper_driver.link'):
+        link._received(line, 4_000_000_000)             # the clock stepped back: no stamp to give
+    assert len(samples) == 1 and link.parser.dropped['clock_went_back'] == 1 and link.samples == 1
+    assert [r.getMessage() for r in caplog.records] == [
+        '/dev/null: dropping input (clock_went_back): the clock reads no later than the last sample: '
+        'it stepped back; sample not published; further ones of this kind are counted in /diagnostics, '
+        'not logged']
     # two lines read 1 µs after the last stamp: their wire-time estimates lie before it, so
     # each takes the middle between the stamp before it and the clock reading
     read_ns = first + 1000

@@ -22,7 +22,8 @@ TESTS_FOR_MODULE = {
     'force_estimator.regressors': ['test/estimator/test_regressors.py', 'test/estimator/test_learned_model.py'],
     'gripper_driver.protocols': ['test/driver/test_driver_protocol_wire.py', 'test/driver/test_driver_protocols.py'],
     'gripper_driver.protocols.drops': ['test/driver/test_driver_drops.py', 'test/driver/test_driver_protocols.py'],
-    'gripper_driver.link': ['test/driver/test_driver_link_stamps.py', 'test/driver/test_driver_link.py'],
+    'gripper_driver.link': ['test/driver/test_driver_link_stamps.py', 'test/driver/test_driver_link.py',
+                            'test/driver/test_driver_bad_input.py::test_a_failing_reader_is_reported_and_restarted'],
     'gripper_driver.sim.profiles': ['test/driver/test_sim_profiles.py'],
     'gripper_driver.sim.devices': ['test/driver/test_sim_devices.py', f'{SIM}test_realism'],
     'gripper_driver.sim': [
