@@ -16,6 +16,8 @@ the device started sending it, distinct for every sample of a burst. Stamps stri
 increase.
 """
 import logging
+import os
+import select
 import threading
 import time
 
@@ -31,6 +33,23 @@ CONNECTED = 'connected'
 SILENT = 'silent'
 FAILED = 'reader_failed'       # an unexpected error in the reader: reported, then retried
 STOPPED = 'stopped'
+
+READ_SIZE = 4096      # bytes per read: more than any burst between two reads at 500 Hz
+
+
+def _read_available(fd: int, timeout: float) -> bytes:
+    """What the port holds, as soon as it holds anything; b'' after `timeout` s of nothing.
+    One select and one read per call (pyserial's read asks for the waiting bytes first and
+    loops in Python: a fifth of a sample's time at 500 Hz). A port that reports data and
+    gives none was closed or pulled: SerialException, as pyserial raises it."""
+    ready, _, _ = select.select((fd,), (), (), timeout)
+    if not ready:
+        return b''
+    data = os.read(fd, READ_SIZE)
+    if not data:
+        raise serial.SerialException('device reports readiness to read but returned no data '
+                                     '(device disconnected?)')
+    return data
 
 
 class SerialLink:
@@ -176,8 +195,9 @@ class SerialLink:
         last_data = time.monotonic()
         period = self.protocol.keepalive_period
         next_keepalive = time.monotonic()
+        fd = port.fileno()
         while not self._stop.is_set():
-            data = port.read(port.in_waiting or 1)
+            data = _read_available(fd, self.read_timeout)
             now = time.monotonic()
             if data:
                 self._received(data, self.now_ns())

@@ -1,5 +1,6 @@
 """The contract's ROS-side pieces: QoS profile, stamps, message construction, and what every
 node shares (`run_node`, `declare_parameters`, `Health` for drops and /diagnostics, `RateMeter`)."""
+import gc
 import math
 import time
 
@@ -253,6 +254,10 @@ def run_nodes(factories, args=None, startup_errors=(), logger_name='phri_gripper
             connect(nodes)
         for node in nodes:
             executor.add_node(node)
+        # What start-up built lives as long as the nodes: out of the collector's way, so a
+        # collection while samples flow scans only what was made since (no 10 ms pauses).
+        gc.collect()
+        gc.freeze()
         while rclpy.ok() and not stopping.is_set():
             executor.spin_once(timeout_sec=0.1)
     except (*tuple(startup_errors), ParameterError, ParameterException) as exc:
