@@ -225,7 +225,7 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
     with tempfile.TemporaryDirectory() as tmp:
         port = PtyPort(Path(tmp) / 'ttyChain')
         os.set_blocking(port.master, True)
-        chain = Chain(deployment, str(port.path), traced)
+        chain, lines = Chain(deployment, str(port.path), traced), None
         try:
             chain.wait_ready()
             out = Path(tmp) / 'sent.npy'
@@ -245,6 +245,9 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
             cpu1 = chain.cpu()
             arrivals = np.array(sorted(chain.arrivals, key=lambda a: a[1]), dtype=np.int64).reshape(-1, 2)
         finally:
+            if lines is not None and lines.poll() is None:     # a failed run: the writer would block
+                lines.kill()
+                lines.wait()
             codes = chain.close()
             port.close()
     sent = sent_all[warm:]
