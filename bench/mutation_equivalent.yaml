@@ -112,3 +112,18 @@ gripper_driver.link.xǁSerialLinkǁ_run__mutmut_2:
   reason: >-
     As for _open_error_logged: the first reader failure's message ('serial reader failed:
     ...') differs from 'XXXX' as from '', so it is logged the same.
+gripper_model.description.xǁSignalLimitsǁactuators_within__mutmut_5:
+  line: "current, pwm = np.asarray(current, ), np.asarray(pwm, dtype=float)"
+  reason: >-
+    The current is only compared with the float bounds: an integer or float array gives
+    the same booleans.
+grip_controller.regulator.x_ratio__mutmut_7:
+  line: "normal = np.maximum(np.asarray(normal, dtype=None), 0.0)"
+  reason: >-
+    np.maximum with the float 0.0 makes a float array of integer input too: the same
+    values.
+grip_controller.regulator.x_table_action__mutmut_3:
+  line: "r = np.asarray(r, dtype=None)"
+  reason: >-
+    The ratios are only compared with the float band edges: integers or floats, the same
+    booleans and the same actions.

@@ -98,3 +98,41 @@ def test_bad_parameters_are_refused(kwargs, match):
 def test_floor_above_the_comfort_bound_is_refused():
     with pytest.raises(RegulatorError, match='floor'):
         GripRegulator(4, TABLE, COMFORT, 0.5)
+
+
+def test_the_parameter_ranges_are_inclusive_where_they_say_so():
+    GripTable(safety_factor=1.0)
+    GripTable(safety_factor=3.0)                      # [1, 3]
+    GripTable(mu=2.0, step=0.1)                       # (0, 2], (0, 0.1]
+    with pytest.raises(RegulatorError, match='bands'):
+        GripTable(stable=1.45, tight=1.45)            # loose < stable < tight, strictly
+    with pytest.raises(RegulatorError, match='bands'):
+        GripTable(loose=0.0)
+    GripRegulator(4, TABLE, COMFORT, 0.0)             # floor in [0, max_grip_pwm]
+    GripRegulator(4, TABLE, COMFORT, COMFORT.max_grip_pwm)
+    with pytest.raises(RegulatorError, match='floor -0.01'):
+        GripRegulator(4, TABLE, COMFORT, -0.01)
+
+
+def test_before_any_estimate_no_finger_is_at_or_beyond_the_bound_and_reset_restores_the_grasp():
+    reg = regulator()
+    assert reg.beyond_bound.tolist() == [False] * 4 and reg.at_bound.tolist() == [False] * 4
+    assert reg.actions.tolist() == [HOLD] * 4 and reg.command.tolist() == [FLOOR] * 4
+    for _ in range(60):                               # closed to the bound under a load
+        reg.update(np.full(4, 2.0), np.full(4, 5.0), np.full(4, 5.0))
+    assert reg.at_bound.all() and reg.actions.tolist() == [HOLD] * 4
+    reg.update(np.full(4, 2.0), np.full(4, 1.2), np.full(4, 5.0))   # R = 0.83: closing, at the bound
+    reg.reset()
+    assert reg.command.tolist() == [FLOOR] * 4 and reg.actions.tolist() == [HOLD] * 4
+    assert not reg.at_bound.any()
+
+
+def test_a_loose_grip_at_the_squeeze_bound_holds_one_step_as_two():
+    # R = 0.5 x 2 / 0.9 = 1.11 (loose: close one step) with the squeeze at the finger-force
+    # bound: it holds, as it does for two steps.
+    for tangential, action in ((0.9, CLOSE_1), (1.2, CLOSE_2)):
+        assert table_action(ratio(2.0, tangential, TABLE.mu), TABLE) == action
+        reg = regulator()
+        u = reg.update(np.full(4, 2.0), np.full(4, tangential), np.full(4, COMFORT.max_finger_force))
+        np.testing.assert_allclose(u, FLOOR)
+        assert reg.actions.tolist() == [HOLD] * 4 and reg.at_bound.all()

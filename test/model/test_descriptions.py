@@ -3,6 +3,7 @@ import dataclasses
 import math
 import time
 
+import numpy as np
 import pytest
 import yaml
 
@@ -50,6 +51,14 @@ def _write_variant(tmp_path, mutate):
     (lambda d: d['layout'][2].update(side=0.5), 'layout[2].side', '+1 or -1'),
     (lambda d: d.update(contact_threshold=float('nan')), 'contact_threshold', 'must be in'),
     (lambda d: d['geometry'].update(c1=0.05), 'geometry.c1', 'beyond the phalanx'),
+    (lambda d: d['geometry'].update(a=None), 'geometry.a', 'must be a number, got null'),
+    (lambda d: d.update(geometry=5), 'geometry', 'must be a mapping, got 5'),
+    (lambda d: d.update(fingers=2.5), 'fingers', 'must be a whole number, got 2.5'),
+    (lambda d: d.update(finger_type='soft'), 'finger_type', "must be one of ['compliant', 'rigid'], got 'soft'"),
+    (lambda d: d['layout'][1].update(side=-1.5), 'layout[1].side', 'must be in [-1, 1]'),
+    (lambda d: d.update(measured_joints=['thumb']), 'measured_joints',
+     "must be a list drawn from ['actuator', 'proximal', 'distal'], got ['thumb']"),
+    (lambda d: d['mount'].update(finger_base_x=-0.01), 'mount.finger_base_x', 'must be positive, got -0.01'),
 ])
 def test_a_bad_value_is_an_error_naming_file_and_key(tmp_path, mutate, key, why):
     path = _write_variant(tmp_path, mutate)
@@ -143,3 +152,20 @@ def test_an_error_quotes_only_an_excerpt_of_a_huge_value(tmp_path):
     with pytest.raises(DescriptionError) as err:
         load_description(str(path))
     assert "'geometry.a'" in str(err.value) and len(str(err.value)) < len(str(path)) + 150
+
+
+def test_signal_limits_are_inclusive_per_sample_of_a_batch():
+    limits = load_description('uma_2f_rigid').limits
+    low, high = limits.joint_bounds()
+    joints = np.tile((low + high) / 2, (4, 2, 1))      # 4 samples of 2 fingers
+    joints[1, 0, 0], joints[2, 1, 2] = low[0], high[2]             # on a bound: within
+    joints[3, 1, 1] = np.nextafter(low[1], -np.inf)                # just beyond: not
+    assert limits.joints_within(joints).tolist() == [True, True, True, False]
+    assert limits.joints_within(joints, columns=(0, 2)).tolist() == [True, True, True, True]
+    current = np.zeros((5, 2))
+    pwm = np.zeros((5, 2))
+    current[1, 1], pwm[2, 0] = limits.current[1], limits.pwm[0]     # on a bound: within
+    current[3, 0] = np.nextafter(limits.current[0], -np.inf)
+    pwm[4, 1] = np.nextafter(limits.pwm[1], np.inf)
+    assert limits.actuators_within(current, pwm).tolist() == [True, True, True, False, False]
+    assert limits.actuators_within(current[0], pwm[0]).shape == ()    # one sample
