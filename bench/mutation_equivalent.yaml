@@ -127,3 +127,19 @@ grip_controller.regulator.x_table_action__mutmut_3:
   reason: >-
     The ratios are only compared with the float band edges: integers or floats, the same
     booleans and the same actions.
+gripper_driver.protocols.framed.xǁFrameParserǁ_frame__mutmut_48:
+  line: "fingers = np.frombuffer(body, dtype=FINGER, offset=4 + SAMPLE_HEAD.size)"
+  reason: >-
+    The body reaching it is exactly one SAMPLE of n_fingers (its LEN was checked against
+    the finger count, and n against the gripper's): what follows the header is exactly n
+    FINGER records, so frombuffer reads the same n records with or without count=n.
+gripper_driver.protocols.framed.xǁFrameParserǁfeed__mutmut_77:
+  line: "pos += 2"
+  reason: >-
+    pos is at a sync pair A5 5A; the byte after it is 0x5A, which cannot start a sync, so
+    resuming the search one byte later finds the same next sync.
+gripper_driver.protocols.framed.xǁFrameParserǁreset__mutmut_6:
+  line: "self._seen_frame = None     # bytes before the first frame after a (re)open are its tail"
+  reason: >-
+    _seen_frame is only tested for truth (`if self._seen_frame`), and None is false as
+    False is.

@@ -8,8 +8,18 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from gripper_driver.protocols import make_protocol
-from gripper_driver.protocols.framed import FINGER, NOT_MEASURED, STATUS_ENCODER_FAULT, RawSample, crc32, encode_sample
+from gripper_driver.protocols.base import ProtocolError
+from gripper_driver.protocols.framed import (
+    FINGER,
+    NOT_MEASURED,
+    STATUS_ENCODER_FAULT,
+    STATUS_SERVO_FAULT,
+    RawSample,
+    crc32,
+    encode_sample,
+)
 from gripper_driver.velocity import VelocityFilter, filtered_velocity
+from gripper_model.description import load_description
 from msg_conventions.joints import JointLayout
 from phri_tools.emulators import v8_degrees_from_bag, v8_line
 from test.support.driver_oracle import EDITS, mutate, v8_expected
@@ -307,3 +317,55 @@ def test_fuzz_clean_streams_in_any_chunking_lose_and_drop_nothing(sizes, seed):
     decoded = feed_in_chunks(v8, b''.join(lines), sizes)
     assert [flat(d) for d in decoded] == [v8_expected(line) for line in lines[1:]]
     assert v8.dropped == {'partial_first_line': 1}
+
+
+# -- phri_frame_v1: what each drop counts and says ------------------------------------------
+def test_bytes_before_the_first_frame_are_its_partial_tail_then_garbage_is_garbage():
+    parser = make_protocol('phri_frame_v1', 4).parser()
+    frames = [encode_sample(raw_sample(s)) for s in range(3)]
+    assert len(parser.feed(frames[0][-10:] + frames[1])) == 1           # a port opened mid-frame
+    assert parser.dropped == {'partial_first_frame': 1}
+    assert parser.drops.last_error == ('partial_first_frame: garbage before the first frame after '
+                                       '(re)start: 10 bytes outside any frame')
+    assert len(parser.feed(b'noise' + frames[2])) == 1
+    assert parser.dropped == {'partial_first_frame': 1, 'garbage': 1}
+    parser.reset()                                                     # a reopen: a tail again
+    parser.feed(frames[0][-3:] + encode_sample(raw_sample(9)))
+    assert parser.dropped == {'partial_first_frame': 2, 'garbage': 1}
+
+
+def test_a_sequence_gap_counts_every_frame_missing():
+    parser = make_protocol('phri_frame_v1', 4).parser()
+    parser.feed(encode_sample(raw_sample(0)) + encode_sample(raw_sample(4)))
+    assert parser.dropped == {'sequence_gap': 3}
+    assert parser.drops.last_error == 'sequence_gap: 3 frames missing before SEQ 4'
+
+
+def test_a_device_fault_and_an_impossible_value_are_dropped_with_what_they_are():
+    four = load_description('taislab_4f_compliant')
+    parser = make_protocol('phri_frame_v1', 4, limits=four.limits).parser()
+    parser.feed(encode_sample(raw_sample(0, status=2 | STATUS_SERVO_FAULT)))
+    assert parser.dropped == {'device_fault': 1}
+    assert parser.drops.last_error == 'device_fault: device status 0x0a: close_pwm, servo fault'
+    raw = raw_sample(1)
+    raw.fingers[['servo_position', 'proximal', 'distal']] = (0, 0, 0)
+    raw.fingers['current'], raw.fingers['pwm'] = 0, 0
+    raw.fingers['distal'][2] = 2 ** 31 - 1                           # 2147 rad: no angle
+    assert parser.feed(encode_sample(raw)) == []
+    assert parser.dropped == {'device_fault': 1, 'out_of_range': 1}
+    assert parser.drops.last_error.startswith('out_of_range: finger 3 joint 2 = 2147 rad outside')
+
+
+def test_commands_at_zero_are_valid_and_beyond_the_range_a_clear_error():
+    proto = make_protocol('phri_frame_v1', 4)
+    assert struct.unpack('<B4h', proto.close_pwm(0.0)[6:-4]) == (4, 0, 0, 0, 0)
+    assert struct.unpack('<B4h', proto.open(0.0)[6:-4]) == (4, 0, 0, 0, 0)
+    assert struct.unpack('<B4h', proto.close_current(0.0)[6:-4]) == (4, 0, 0, 0, 0)
+    with pytest.raises(ProtocolError, match=r'^opening duty ratio must be in \[0, 1\], got 1.5$'):
+        proto.open(1.5)
+    with pytest.raises(ProtocolError, match=r'^closing duty ratio must be in \[0, 1\], got 1.2$'):
+        proto.close_pwm(1.2)
+    with pytest.raises(ProtocolError, match='opening duty ratio must be finite, >= 0'):
+        proto.open(-0.1)
+    # the longest sample on the wire, which sets the least baud, is one SAMPLE frame
+    assert proto.sample_bytes == len(encode_sample(raw_sample(0)))
