@@ -192,8 +192,10 @@ def check_linear(arrays, prefix: str, n_features: int):
 def check_svr(arrays, prefix: str, n_features: int):
     sv = _array(arrays, f'{prefix}support_vectors', 2, 'iuf')
     n_sv = sv.shape[0]
-    if sv.shape[1] != n_features or not 1 <= n_sv <= MAX_SUPPORT_VECTORS:
-        raise ModelCheckError(f'array {prefix + "support_vectors"!r}: shape {sv.shape}, expected (1 to '
+    # No support vector at all is a constant, y_mean + y_scale * intercept: what scikit-learn
+    # fits to an axis whose target does not vary (the torque of a gripper that cannot feel it).
+    if sv.shape[1] != n_features or not 0 <= n_sv <= MAX_SUPPORT_VECTORS:
+        raise ModelCheckError(f'array {prefix + "support_vectors"!r}: shape {sv.shape}, expected (0 to '
                               f'{MAX_SUPPORT_VECTORS}, {n_features})')
     for key, shape in (('x_mean', (n_features,)), ('x_scale', (n_features,)), ('dual_coef', (n_sv,)),
                        ('support_vectors', sv.shape), ('intercept', ()), ('gamma', ()),

@@ -174,3 +174,45 @@ def test_phri_train_then_the_node_runs_the_hybrid_like_phri_estimate(tmp_path):
     online = np.array([result.wrenches[s][:3] for s in offline.bag.stamps_ns])
     np.testing.assert_allclose(online, offline.wrench, rtol=0, atol=1e-9)
     assert names.DEFAULT_FRAME == next(iter(result.wrenches.values()))[3]
+
+
+# -- a 2-finger SVR model that reads the servos ------------------------------------------------
+TWO = load_description('uma_2f_rigid')
+
+
+@pytest.fixture(scope='module')
+def servo_svr(tmp_path_factory):
+    from gripper_driver.sim.simulator import Realism
+    from force_estimator.training import Recording
+    from phri_tools.synth import simulate
+    runs = [simulate(TWO, profile, seed, Realism.full(), 3.0, 50.0) for profile, seed in (('cross', 21), ('circle', 22))]
+    recordings = [Recording(f'r{k}', r.joints, r.current, r.pwm, r.wrench, None, r.stamps_ns) for k, r in enumerate(runs)]
+    trained = fit(recordings, TWO, 'learned', 'svr')
+    path = save_model(tmp_path_factory.mktemp('svr') / 'svr_2f.npz', trained)
+    return trained, load_model(path, TWO), runs
+
+
+def test_an_svr_model_of_the_servos_saves_loads_and_runs_like_the_trained_one(servo_svr):
+    trained, loaded, runs = servo_svr
+    assert loaded.needs_actuators and loaded.regressor_kind == trained.regressor_kind
+    assert loaded.joint_roles == trained.joint_roles == ('actuator', 'distal')   # what it reads
+    import sklearn
+    assert loaded.header['libraries'] == {'numpy': np.__version__, 'scikit-learn': sklearn.__version__}
+    run = runs[0]
+    offline = loaded.predict_batch(run.joints, run.current, run.pwm)
+    np.testing.assert_array_equal(offline, trained.predict_batch(run.joints, run.current, run.pwm))
+    stream = loaded.stream()
+    online = [stream.step(j, c, p) for j, c, p in zip(run.joints, run.current, run.pwm)]
+    np.testing.assert_allclose(online, offline, rtol=0, atol=1e-9)
+    # It learned what it was trained on: in the grasp, on each force axis it was fitted to,
+    # it does better than the constant a model that learned nothing would give (its error
+    # below the spread of the truth).
+    grasp = np.abs(offline).sum(axis=1) > 0
+    assert grasp.sum() > 50
+    for axis in range(2):
+        truth = run.wrench[grasp, axis]
+        error = offline[grasp, axis] - truth
+        assert np.sqrt(np.mean(error ** 2)) < truth.std(), axis
+    # and it reads the servos: other currents, another wrench
+    other = loaded.predict_batch(run.joints, run.current * 0.5, run.pwm)
+    assert np.abs(other - offline).max() > 1e-3
