@@ -143,3 +143,18 @@ gripper_driver.protocols.framed.xǁFrameParserǁreset__mutmut_6:
   reason: >-
     _seen_frame is only tested for truth (`if self._seen_frame`), and None is false as
     False is.
+force_estimator.features.x_batch__mutmut_88:
+  line: "parts += [np.asarray(current, float)[start:end], np.asarray(pwm, None)[start:end]]"
+  reason: >-
+    The parts are stacked into one float feature matrix with the float angles; PWM read as
+    integers or floats gives the same matrix.
+force_estimator.features.x_batch__mutmut_100:
+  line: "wrench = np.asarray(analytical, )[start:end, :3]"
+  reason: >-
+    The analytical wrench is the analytical model's float array; without dtype=float numpy
+    keeps it as it is.
+force_estimator.features.xǁFeatureStreamǁstep__mutmut_60:
+  line: "parts += [np.asarray(current, None), np.asarray(pwm, float)]"
+  reason: >-
+    As in batch: the parts are concatenated with float angles into one float feature
+    vector, whatever the current's dtype.

@@ -99,3 +99,23 @@ def test_history_features_average_a_step_of_the_analytical_wrench():
     assert (average[15:20] == 0).all()
     online = _stream_all(spec, joints, analytical)
     np.testing.assert_array_equal(online[valid], features[valid])
+
+
+def test_a_grasp_at_exactly_the_contact_threshold_is_a_grasp_and_one_never_released_runs_to_the_end():
+    spec = FeatureSpec(4, ('actuator', 'distal'), 0.01, 0.035, False, False, settle=10)
+    joints = _ramp(release_at=60)                     # held to the last sample
+    joints[5:, :, 2] = spec.contact_threshold         # touching, exactly at the threshold
+    assert grasp_segments(joints, spec) == [(5, 15, 60)]
+    features, valid = batch(spec, joints)
+    assert valid[15:].all() and not valid[:15].any()
+    joints[5:, 2, 2] = np.nextafter(spec.contact_threshold, 0.0)   # one finger just short of it
+    assert grasp_segments(joints, spec) == []
+
+
+def test_the_analytical_feature_names_number_the_fingers_from_one():
+    names = SPEC.names()
+    for axis in ('x', 'z'):
+        assert [n for n in names if n.startswith('analytical_finger') and n.endswith(f'force_{axis}')] == [
+            f'analytical_finger{f}_force_{axis}' for f in range(1, 5)]
+    assert names[names.index('analytical_force_x'):][:3] == ['analytical_force_x', 'analytical_force_z',
+                                                            'analytical_torque_z']
