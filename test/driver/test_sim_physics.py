@@ -203,6 +203,18 @@ def test_realism_parse():
     assert Realism.parse('friction,noise') == Realism(False, True, True, False, False, False)
     with pytest.raises(ValueError, match='unknown realism'):
         Realism.parse('friction,wind')
+    # the label is what parse reads back
+    assert (Realism.ideal().label(), Realism.full().label()) == ('ideal', 'full')
+    assert Realism.parse('friction,noise').label() == 'friction,noise'
+    for text in ('ideal', 'full', 'noise,skin_friction'):
+        assert Realism.parse(Realism.parse(text).label()) == Realism.parse(text)
+
+
+def test_the_default_profile_is_hold():
+    default, hold = GraspSimulator(FOUR, seed=4), GraspSimulator(FOUR, 'hold', seed=4)
+    assert default.profile.name == 'hold'
+    for k in range(3):
+        assert default.step(k / RATE).joints.tolist() == hold.step(k / RATE).joints.tolist()
 
 
 def test_a_push_beyond_the_grasp_slips_instead_of_failing():

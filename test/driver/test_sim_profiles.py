@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from gripper_driver.sim.profiles import PROFILES, Profile
+from gripper_driver.sim.profiles import PROFILES, Profile, Pulse
 
 DURATION, SEED = 30.0, 5
 TREMOR = np.array([0.1, 0.1, 0.001])      # the largest tremor per axis [N, N, N·m]
@@ -80,3 +80,54 @@ def test_pull_free_is_one_growing_pull_out_of_the_grasp():
 def test_an_unknown_profile_is_a_clear_error():
     with pytest.raises(ValueError, match="unknown profile 'dance'; expected one of"):
         Profile('dance', DURATION, SEED)
+
+
+@pytest.mark.parametrize('name, n', [('push_x', 11), ('twist', 11), ('push_z', 11), ('cross', 10)])
+def test_pulses_tile_the_active_time_one_to_a_slot(name, n):
+    # The active time runs from the 1 s lead-in to 0.5 s before the end, cut into one equal
+    # slot per pulse; each pulse lies within its own slot.
+    profile = Profile(name, DURATION, SEED)
+    slot = (DURATION - 1.0 - 0.5) / n
+    assert len(profile.pulses) == n
+    for k, pulse in enumerate(profile.pulses):
+        assert 1.0 + k * slot - 1e-9 <= pulse.start
+        assert pulse.start + pulse.length <= 1.0 + (k + 1) * slot + 1e-9
+        assert 0.6 * slot - 1e-9 <= pulse.length <= 0.9 * slot + 1e-9
+
+
+@pytest.mark.parametrize('name', PROFILES)
+def test_every_profile_ends_quiet(name):
+    w = Profile(name, DURATION, SEED).sample(T)
+    assert np.all(np.abs(w[T >= DURATION - 0.5]) <= TREMOR + 1e-12)
+
+
+def test_a_short_profile_still_alternates_once_each_way():
+    for name in ('push_x', 'twist', 'push_z'):
+        found = peaks(Profile(name, 5.0, SEED))
+        assert [np.sign(v) for _, v in found] == [1.0, -1.0], name
+
+
+def test_peaks_and_the_circle_s_start_span_their_whole_ranges_over_seeds():
+    cross = [abs(v) for seed in range(8) for _, v in peaks(Profile('cross', DURATION, seed))]
+    assert min(cross) < 2.5 and max(cross) > 5.5                      # 2-6 N
+    starts = [Profile('circle', DURATION, seed).circle[3] for seed in range(20)]
+    assert min(starts) < 0.5 * np.pi and max(starts) > 1.5 * np.pi     # any angle of the turn
+
+
+def test_the_circle_ramps_up_within_a_second_of_its_start():
+    profile = Profile('circle', DURATION, SEED)
+    start, amplitude = profile.circle[:2]
+    w = profile.sample(np.array([start + 1.0, start + 0.5]))
+    magnitude = np.hypot(w[:, 0], w[:, 1])
+    assert abs(magnitude[0] - amplitude) <= np.hypot(*TREMOR[:2])
+    assert abs(magnitude[1] - 0.5 * amplitude) <= np.hypot(*TREMOR[:2])
+
+
+def test_a_pulse_is_a_raised_cosine_of_its_length():
+    pulse = Pulse(2.0, 1.0, np.array([4.0, 0.0, 0.0]))
+    t = np.array([1.0, 2.0, 2.25, 2.5, 2.75, 3.0, 4.0])
+    np.testing.assert_allclose(pulse.at(t)[:, 0], [0.0, 0.0, 2.0, 4.0, 2.0, 0.0, 0.0], atol=1e-12)
+    profile = Profile('pull_free', DURATION, SEED)
+    (pull,) = profile.pulses
+    middle = pull.start + pull.length / 2
+    assert np.all(np.abs(profile.sample(middle) - pull.at(middle)) <= TREMOR + 1e-12)

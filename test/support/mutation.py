@@ -31,7 +31,7 @@ TESTS_FOR_MODULE = {
         f'{SIM}test_ideal_simulation_is_recovered_by_the_analytical_model[twist]',
         f'{SIM}test_equilibrium_of_every_body_in_the_compliant_gripper[full]',
         f'{SIM}test_equilibrium_and_five_bar_of_the_rigid_gripper[push_x]',
-        f'{SIM}test_realism', f'{SIM}test_grip', f'{SIM}test_gripper_offset', f'{SIM}test_a_push',
+        f'{SIM}test_realism', f'{SIM}test_the_default_profile_is_hold', f'{SIM}test_grip', f'{SIM}test_gripper_offset', f'{SIM}test_a_push',
         f'{SIM}test_bad_step'],
     'compliance_controller': ['test/controller/test_controller_law.py', 'test/controller/test_controller_deadband.py',
                               'test/controller/test_controller_safety.py'],
