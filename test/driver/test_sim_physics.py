@@ -210,6 +210,18 @@ def test_realism_parse():
         assert Realism.parse(Realism.parse(text).label()) == Realism.parse(text)
 
 
+def test_the_first_step_is_one_sample_period_like_any_other():
+    # From the settled grasp, a push at the first sample moves it as the same push does
+    # one sample after a quiet one: the servo's dynamics see one period either way.
+    servo_only = Realism(True, False, False, False, False, False)
+    first, later = (GraspSimulator(FOUR, 'hold', seed=1, realism=servo_only) for _ in range(2))
+    pushed_first = first.step(0.0, human_wrench=(5.0, 0.0, 0.0))
+    later.step(0.0, human_wrench=(0.0, 0.0, 0.0))
+    pushed_later = later.step(1 / RATE, human_wrench=(5.0, 0.0, 0.0))
+    np.testing.assert_allclose(pushed_first.true_joints, pushed_later.true_joints, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(pushed_first.true_wrench, pushed_later.true_wrench, rtol=0, atol=1e-9)
+
+
 def test_the_default_profile_is_hold():
     default, hold = GraspSimulator(FOUR, seed=4), GraspSimulator(FOUR, 'hold', seed=4)
     assert default.profile.name == 'hold'

@@ -182,11 +182,13 @@ TWO = load_description('uma_2f_rigid')
 
 @pytest.fixture(scope='module')
 def servo_svr(tmp_path_factory):
-    from gripper_driver.sim.simulator import Realism
     from force_estimator.training import Recording
+    from gripper_driver.sim.simulator import Realism
     from phri_tools.synth import simulate
-    runs = [simulate(TWO, profile, seed, Realism.full(), 3.0, 50.0) for profile, seed in (('cross', 21), ('circle', 22))]
-    recordings = [Recording(f'r{k}', r.joints, r.current, r.pwm, r.wrench, None, r.stamps_ns) for k, r in enumerate(runs)]
+    runs = [simulate(TWO, profile, seed, Realism.full(), 3.0, 50.0)
+            for profile, seed in (('cross', 21), ('circle', 22))]
+    recordings = [Recording(f'r{k}', r.joints, r.current, r.pwm, r.wrench, None, r.stamps_ns)
+                  for k, r in enumerate(runs)]
     trained = fit(recordings, TWO, 'learned', 'svr')
     path = save_model(tmp_path_factory.mktemp('svr') / 'svr_2f.npz', trained)
     return trained, load_model(path, TWO), runs
