@@ -158,3 +158,8 @@ force_estimator.features.xǁFeatureStreamǁstep__mutmut_60:
   reason: >-
     As in batch: the parts are concatenated with float angles into one float feature
     vector, whatever the current's dtype.
+gripper_driver.sim.profiles.xǁProfileǁsample__mutmut_5:
+  line: "t = np.asarray(t, )"
+  reason: >-
+    t only enters float arithmetic with the float pulse starts, lengths and tremor phases:
+    integer or float times give the same wrench.
