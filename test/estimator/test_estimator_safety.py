@@ -106,6 +106,10 @@ def test_the_tare_service_refuses_with_the_reason(node):
                 replayer.executor.spin_once(timeout_sec=0.1)
             return future.result()
         assert replayer.wait_for_estimator()
+        # the node's tare window is its tare_window parameter (10 by default): 3 are not enough
+        replayer.replay([(i, _sample(5 * 10**8 + i, GRASP_JOINTS)) for i in range(3)], speed=0.0)
+        refused = call()
+        assert not refused.success and '3 of the 10 samples of the tare window' in refused.message
         replayer.replay([(i, _sample(10**9 + i, OPEN)) for i in range(10)], speed=0.0)
         refused = call()
         assert not refused.success and 'the hand is open' in refused.message
