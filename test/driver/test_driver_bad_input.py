@@ -6,16 +6,18 @@ import logging
 import time
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 
 from gripper_driver.backend import BackendError, GraspCommand
 from gripper_driver.link import CONNECTED, FAILED, SerialLink
 from gripper_driver.protocols import make_protocol
 from gripper_driver.serial_backend import SerialBackend
 from gripper_model.description import load_description
+from msg_conventions import names
 from phri_tools.emulators import PtyPort, V8Emulator, v8_degrees_from_bag, v8_line
 from test.support import hostile
 from test.support.paths import REAL_BAGS
-from test.support.rosutil import NodeProcess
+from test.support.rosutil import NodeProcess, TestNode
 
 FOUR = load_description('taislab_4f_compliant')
 INT32_MAX, INT16_MIN = 2 ** 31 - 1, -2 ** 15
@@ -101,15 +103,30 @@ def test_the_driver_logs_corrupt_input_once_per_cause_and_counts_all(tmp_path):
     path = tmp_path / 'ttyV8'
     port = PtyPort(path)
     emulator = V8Emulator(port, v8_degrees_from_bag(REAL_BAGS / 'interT1')[700:], rate=100).start()
+    batches, per_batch = 25, 20            # 500 of each cause; a batch (2.3 kB) fits the pty's buffer
+    counts = {}
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            if 'gripper_driver' in status.name:
+                counts.update({kv.key: int(kv.value) for kv in status.values if kv.key.startswith('dropped_')})
+
+    def counted(n):
+        return lambda: all(counts.get(f'dropped_{cause}', 0) >= n for cause in ('garbage', 'field_count',
+                                                                                'out_of_range'))
     try:
-        with NodeProcess('gripper_driver.node', {'protocol': 'taislab_v8', 'port': str(path)}) as driver:
+        with TestNode('bad_input_probe') as probe, NodeProcess(
+                'gripper_driver.node', {'protocol': 'taislab_v8', 'port': str(path),
+                                        'diagnostics_period': 0.1}) as driver:
+            probe.node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, on_diagnostics, 10)
             assert driver.wait_for_output('opened'), driver.text()
-            for _ in range(500):
-                emulator.inject(b'\xff\xfejunk\r\n')
-                emulator.inject(b'1.0\t' * 13 + b'\r\n')
-                emulator.inject(v8_line([60.0] * 11 + [150.0]))
-            assert driver.wait_for_output('(out_of_range)'), driver.text()
-            time.sleep(1.0)          # (let the rest of the injected lines arrive: only counted now)
+            for batch in range(1, batches + 1):
+                for _ in range(per_batch):
+                    emulator.inject(b'\xff\xfejunk\r\n')
+                    emulator.inject(b'1.0\t' * 13 + b'\r\n')
+                    emulator.inject(v8_line([60.0] * 11 + [150.0]))
+                # the driver's own report says when a batch has arrived (and the buffer is free)
+                assert probe.wait_until(counted(batch * per_batch), 30), (batch, counts)
             assert driver.stop() == 0
         text = driver.text()
         for cause in ('garbage', 'field_count', 'out_of_range'):
