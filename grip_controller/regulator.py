@@ -13,7 +13,20 @@ picks an action in Table 1 (paper's bands):
     1.25 <= R <= 1.45 stable grip          no change
     R > 1.45          tight grip           open 2 steps
 
-A step is `step` of goal PWM duty. The grip never opens below `floor` (the fixed grasp
+A step is `step` of goal PWM duty. Two refinements by the friction cone, because the
+load T_i comes from the joints, not from a tactile sensor (it sees no static shear of the
+pads: the load a grasp carries by friction shows in T_i only once the pads slide):
+
+- outside the cone (R < loose: the limb slides now) the grip closes at once to what the
+  cone asks with the safety factor, command × safety_factor / R (the pads' normal force
+  grows in proportion to the command, the servos' torque limit), at least 2 steps, and no
+  further than the squeeze, grown in the same proportion, reaches max_finger_force; a
+  squeeze past it opens in the same proportion back to it (at least a step);
+- it is given back (tight: open 2 steps) only when the fixed grasp itself would be tight,
+  R × floor / command > tight: a ratio that rose because a slip stopped, with the load
+  still there, does not open the grip.
+
+The grip never opens below `floor` (the fixed grasp
 it started from: regulation adds grip under load and gives it back after) and never
 closes past the comfort bound of the gripper description: neither past its
 `max_grip_pwm` nor while a finger's squeeze S_i is at its `max_finger_force`. There it
@@ -101,7 +114,8 @@ class GripRegulator:
         t, c = self.table, self.comfort
         tangential = np.asarray(tangential, dtype=float)
         squeeze = np.asarray(squeeze, dtype=float)
-        action = table_action(ratio(normal, tangential, t.mu), t)
+        r = ratio(normal, tangential, t.mu)
+        action = table_action(r, t)
         # The grip is a force between opposing fingers: it changes on all of them together,
         # as the finger that needs most asks (tightening one side alone would push the limb
         # along with the person); opening needs every finger tight. The grip force is the
@@ -109,6 +123,12 @@ class GripRegulator:
         # person pushing into that finger, not the grip.
         grip = squeeze.min()
         action = np.full_like(action, action.max())
+        if action.max() == OPEN_2 and (r.min() * self.floor / self.command.max() <= t.tight):
+            # T_i is blind to the pads' static shear (the frictionless model): once a slip
+            # stops, the load is still there and T_i no longer shows it. So the grip is given
+            # back only when the fixed grasp itself would hold the load with a tight margin
+            # (normal force in proportion to the command): the load has gone.
+            action = np.full_like(action, HOLD)
         at_bound = grip >= c.max_finger_force or self.command.max() >= c.max_grip_pwm
         closing = action > 0
         action = np.where(closing & at_bound, HOLD, action)
@@ -119,7 +139,22 @@ class GripRegulator:
             at_most = np.where(squeeze > 0, np.asarray(normal, float) * c.max_finger_force / squeeze, 0.0)
         self.beyond_bound = t.safety_factor * tangential / t.mu > at_most
         self.actions = action
-        self.command = np.clip(self.command + action * t.step, self.floor, c.max_grip_pwm)
+        change = action * t.step
+        if action.max() == CLOSE_2:
+            # Outside the cone (R < loose) the limb slides now. The pads' normal force grows
+            # with the grip command (the servos' torque limit), so the cone with its safety
+            # factor asks for command × SF / R: close there at once, not two steps a sample.
+            # The squeeze grows in the same proportion: no further than to the finger-force
+            # bound (conservative: the person's part of the squeeze does not grow with it).
+            with np.errstate(divide='ignore'):
+                wanted = self.command * min(t.safety_factor / r.min(), c.max_finger_force / grip)
+            change = np.maximum(change, wanted - self.command)
+        if grip > c.max_finger_force:
+            # Every finger squeezes past the bound (a pull wedging the forearm into a grip at
+            # the bound): back, in the same proportion, to where the squeeze would be at the
+            # bound, at least a step; the floor still holds, so the limb is let slide out.
+            change = np.minimum(change, self.command * (c.max_finger_force / grip - 1.0))
+        self.command = np.clip(self.command + change, self.floor, c.max_grip_pwm)
         return self.command.copy()
 
     def run(self, normal, tangential, squeeze) -> np.ndarray:

@@ -59,7 +59,8 @@ def test_grip_follows_table_1_only_while_enabled_and_holds_on_bad_or_stale_input
         assert list(probe.commands[0].effort) == [FLOOR] * 4
         probe.send(2.0, 1.2, 5.0)
         assert probe.wait_until(lambda: len(probe.commands) == 2)
-        assert [round(v, 6) for v in probe.commands[1].effort] == [round(FLOOR + 2 * STEP, 6)] * 4
+        # outside the cone: to what it asks with the safety factor, FLOOR x 1.2 / R, at once
+        assert [round(v, 6) for v in probe.commands[1].effort] == [round(FLOOR * 1.2 / (0.5 * 2.0 / 1.2), 6)] * 4
         # stale, non-finite, malformed: counted, the grip holds
         probe.send(2.0, 1.2, 5.0, age=0.5)
         probe.send(2.0, math.nan, 5.0)
@@ -74,7 +75,7 @@ def test_grip_follows_table_1_only_while_enabled_and_holds_on_bad_or_stale_input
             probe.send(2.0, 5.0, 5.0)
             sent += 1
             assert probe.wait_until(lambda: len(probe.commands) > count, 5)
-        assert sent == 5 + 17                             # 2 steps of 0.005 a time, 0.29 to 0.46
+        assert sent == 5 + 1                              # R = 0.2 asks for 0.40 x 6: the bound, at once
         probe.send(2.0, 5.0, 5.0)                         # at the bound: it holds, the limb may slide
         assert probe.reported('at_comfort_bound', 'True')
         assert max(max(c.effort) for c in probe.commands) <= BOUND + 1e-12

@@ -33,30 +33,55 @@ def regulator():
 
 
 def test_the_finger_that_needs_most_moves_the_whole_grip():
-    """Finger 2 at R = 0.5 x 2 / 1.2 = 0.83 (no grip): every finger closes 2 steps, though
-    the others are tight; when all are tight again the grip opens 2 steps a time, back to
-    the fixed grasp and no lower."""
+    """Finger 2 at R = 0.5 x 2 / 1.2 = 0.83 (no grip): every finger closes, though the
+    others are tight, at once to what the cone asks with its safety factor (normal force in
+    proportion to the command): FLOOR x 1.2 / 0.83. Stable holds, loose closes a step."""
     reg = regulator()
     normal, squeeze = np.full(4, 2.0), np.full(4, 5.0)
     u = reg.update(normal, [0.0, 1.2, 0.0, 0.0], squeeze)
-    np.testing.assert_allclose(u, FLOOR + 2 * TABLE.step)
+    asked = FLOOR * TABLE.safety_factor / (0.5 * 2.0 / 1.2)
+    np.testing.assert_allclose(u, asked)
+    assert reg.actions.tolist() == [CLOSE_2] * 4
     u = reg.update(normal, [0.0, 0.75, 0.0, 0.0], squeeze)       # R = 1.33: stable
-    np.testing.assert_allclose(u, FLOOR + 2 * TABLE.step)
+    np.testing.assert_allclose(u, asked)
     u = reg.update(normal, [0.0, 0.7, 0.0, 0.0], squeeze)        # R = 1.43: still stable
-    np.testing.assert_allclose(u, FLOOR + 2 * TABLE.step)
+    np.testing.assert_allclose(u, asked)
     u = reg.update(normal, [0.0, 0.8, 0.0, 0.0], squeeze)        # R = 1.25: stable edge
-    np.testing.assert_allclose(u, FLOOR + 2 * TABLE.step)
+    np.testing.assert_allclose(u, asked)
     u = reg.update(normal, [0.0, 0.9, 0.0, 0.0], squeeze)        # R = 1.11: loose, one step
-    np.testing.assert_allclose(u, FLOOR + 3 * TABLE.step)
-    for _ in range(3):
-        u = reg.update(normal, np.zeros(4), squeeze)             # no load: tight, open
+    np.testing.assert_allclose(u, asked + TABLE.step)
+
+
+def test_closing_to_the_cone_stops_where_the_squeeze_would_reach_the_bound():
+    """R = 0.5 asks for 0.30 x 1.2 / 0.5 = 0.72; a squeeze of 8 N grown in the same
+    proportion reaches the 10 N bound at 0.30 x 10 / 8 = 0.375: the grip goes there."""
+    reg = regulator()
+    reg.command[:] = 0.30
+    u = reg.update(np.full(4, 2.0), np.full(4, 2.0), np.full(4, 8.0))
+    np.testing.assert_allclose(u, 0.30 * COMFORT.max_finger_force / 8.0)
+
+
+def test_the_grip_is_given_back_only_when_the_fixed_grasp_would_hold_the_load():
+    """Tight at the present grip is not enough to open: R x FLOOR / command must still be
+    tight (the load T no longer shows a static shear once a slip stops); with the load gone
+    the grip opens 2 steps a time, back to the fixed grasp and no lower."""
+    reg = regulator()
+    reg.command[:] = 0.42
+    normal, squeeze = np.full(4, 2.0), np.full(4, 5.0)
+    u = reg.update(normal, np.full(4, 0.5), squeeze)             # R = 2.0, but 2.0 x 0.28 / 0.42 = 1.33
+    np.testing.assert_allclose(u, 0.42)
+    assert reg.actions.tolist() == [HOLD] * 4
+    u = reg.update(normal, np.full(4, 0.4), squeeze)             # R = 2.5: 1.67 at the fixed grasp: open
+    np.testing.assert_allclose(u, 0.42 - 2 * TABLE.step)
+    for _ in range(20):
+        u = reg.update(normal, np.zeros(4), squeeze)             # no load
     np.testing.assert_allclose(u, FLOOR)
 
 
 def test_comfort_bound_caps_the_grip_and_the_limb_is_let_slide():
     """A load no grip within the bound holds: the grip closes to max_grip_pwm and stays
     there (reported beyond the bound), never above; a squeeze already at the finger-force
-    bound stops closing at once; a grip squeezing past it opens a step."""
+    bound stops closing at once; a grip squeezing past it opens back in proportion."""
     reg = regulator()
     commands = [reg.update(np.full(4, 2.0), np.full(4, 5.0), np.full(4, 5.0)) for _ in range(60)]
     assert np.max(commands) == pytest.approx(COMFORT.max_grip_pwm)
@@ -67,14 +92,17 @@ def test_comfort_bound_caps_the_grip_and_the_limb_is_let_slide():
     u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [10.0, 12.0, 11.0, 10.5])
     np.testing.assert_allclose(u, FLOOR)
     assert reg.actions.tolist() == [HOLD] * 4
-    reg.command[:] = 0.40
+    reg.command[:] = 0.40          # a grip force past the bound: back in proportion to it
     u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [10.2, 12.0, 11.0, 10.5])
-    np.testing.assert_allclose(u, 0.40 - TABLE.step)
+    np.testing.assert_allclose(u, 0.40 * COMFORT.max_finger_force / 10.2)
     assert reg.actions.tolist() == [OPEN_1] * 4
+    reg.command[:] = 0.40          # ... at least a step
+    u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [10.05, 12.0, 11.0, 10.5])
+    np.testing.assert_allclose(u, 0.40 - TABLE.step)
     # a person pushing into one finger (its squeeze alone above the bound) is not the grip
     reg = regulator()
     u = reg.update(np.full(4, 2.0), [0.0, 1.2, 0.0, 0.0], [12.0, 5.0, 5.0, 12.0])
-    np.testing.assert_allclose(u, FLOOR + 2 * TABLE.step)
+    np.testing.assert_allclose(u, FLOOR * TABLE.safety_factor / (0.5 * 2.0 / 1.2))
 
 
 def test_offline_run_is_the_same_as_one_estimate_at_a_time():
