@@ -6,8 +6,9 @@
    limit (the driver's sim backend calibration), acting on the next sample. On `pull_free`
    (15-25 N out of the grasp) and on guidance profiles (push_x, cross, circle), with the
    fixed grasp (goal PWM 0.28) and regulated: the forearm's largest displacement in the
-   grasp (|x, z| of ground_truth/limb_pose), over the whole run and before the regulated
-   grip first reaches the comfort bound; the grip force (the least finger squeeze: what
+   grasp (|x, z| of ground_truth/limb_pose), over the whole run, until the load exceeds
+   what the comfort bound holds (a grasp held at the bound slides) and before the regulated
+   grip first reaches the bound; the grip force (the least finger squeeze: what
    every finger applies) and the largest finger squeeze against the comfort bound; the
    largest command. Plot: bench/results/grip.png.
 2. Reaction time over topics: force_estimator and grip_controller nodes in their own
@@ -27,7 +28,7 @@ import numpy as np
 from force_estimator.analytical import AnalyticalModel
 from force_estimator.contact import ContactForces
 from grip_controller.regulator import GripRegulator, GripTable
-from gripper_driver.sim import GraspSimulator, Profile, Realism
+from gripper_driver.sim import GraspSimulator, Profile, Realism, SimulationError
 from gripper_driver.sim_backend import SIM_TORQUE_PER_DUTY
 from gripper_model.description import load_description
 
@@ -37,43 +38,75 @@ GRIPPER = load_description('taislab_4f_compliant')
 FLOOR = 0.28
 RATE = 100.0
 DURATION = 12.0
-RUNS = [('pull_free', 6), ('pull_free', 1), ('pull_free', 2), ('push_x', 1), ('cross', 4), ('circle', 5)]
+# Seeds 1-10 of the pull out of the grasp, 1-4 of each guidance profile: every seed run,
+# none picked (seed 6 is the plot, as before).
+RUNS = [('pull_free', seed) for seed in range(1, 11)] + [
+    (profile, seed) for profile in ('push_x', 'cross', 'circle') for seed in range(1, 5)]
 
 
-def closed_loop(profile: str, seed: int, regulate: bool, duration=DURATION, wrench=None):
-    """Per sample: displacement (n, 3), command (n, F), true squeeze (n, F), slipping (n,)."""
+def closed_loop(profile: str, seed: int, regulate: bool, duration=DURATION, wrench=None, fixed_at=FLOOR):
+    """Per sample: displacement (n, 3), command (n, F), true squeeze (n, F), slipping (n,);
+    `freed`: the time the forearm left the grasp (the simulator finds no equilibrium even
+    without the person's wrench: pulled free), else None. Unregulated, the grip stays at
+    `fixed_at`."""
     sim = GraspSimulator(GRIPPER, profile, seed, Realism.full(), duration=duration, rate_hz=RATE)
     contacts = ContactForces(AnalyticalModel(GRIPPER))
     comfort = GRIPPER.comfort
     regulator = GripRegulator(GRIPPER.n_fingers, GripTable(), comfort, FLOOR)
+    regulator.command[:] = fixed_at
     sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.command)
     out = dict(displacement=[], command=[], squeeze=[], slipping=[])
+    freed = None
     for k in range(int(duration * RATE)):
         t = k / RATE
-        s = sim.step(t, human_wrench=None if wrench is None else wrench(t))
+        try:
+            s = sim.step(t, human_wrench=None if wrench is None else wrench(t))
+        except SimulationError:
+            freed = t
+            break
         out['displacement'].append(s.limb_displacement)
         out['squeeze'].append(sim.last_evaluation.pad_force.sum(-1))
         out['slipping'].append(s.slipping)
         if regulate:
             sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.update(*contacts.step(s.joints)))
         out['command'].append(regulator.command.copy())
-    return {key: np.array(value) for key, value in out.items()}
+    result = {key: np.array(value) for key, value in out.items()}
+    result['freed'] = freed
+    return result
 
 
 def compare(profile, seed):
-    fixed, regulated = closed_loop(profile, seed, False), closed_loop(profile, seed, True)
+    """The fixed grasp, the regulated one and a grasp held at the comfort bound throughout
+    (the most any grip within the bound holds) on one profile.
+
+    Two windows for "until the comfort bound is reached": until the regulated command first
+    reaches the bound (`until`), and until the load exceeds what the bound holds, the held-at-
+    bound grasp's first sliding sample (`holdable`; simulator truth, whatever the controller
+    does). A regulator that reaches the bound later looks better on the first; the second is
+    the same for any regulator. The must-hold applies where the fixed grasp slides in it."""
     bound = GRIPPER.comfort
+    fixed, regulated = closed_loop(profile, seed, False), closed_loop(profile, seed, True)
+    at_bound = closed_loop(profile, seed, False, fixed_at=bound.max_grip_pwm)
     reached = np.flatnonzero(regulated['command'].max(1) >= bound.max_grip_pwm - 1e-12)
     until = reached[0] if len(reached) else len(regulated['command'])
+    slides = np.flatnonzero(at_bound['slipping'])
+    holdable = min(slides[0] if len(slides) else len(at_bound['slipping']), len(fixed['slipping']),
+                   len(regulated['slipping']))
     size = lambda run, n=None: np.linalg.norm(run['displacement'][:n, :2], axis=1).max() * 1e3  # noqa: E731
+    grip = lambda run: run['squeeze'].min(1)  # noqa: E731
     row = dict(
         profile=profile, seed=seed, peak=Profile(profile, DURATION, seed).sample(
             np.arange(0, DURATION, 1 / RATE))[:, :2].__abs__().max(0),
         fixed=size(fixed), regulated=size(regulated), until=until / RATE,
         fixed_until=size(fixed, until), regulated_until=size(regulated, until),
-        grip_fixed=fixed['squeeze'].min(1).max(), grip_regulated=regulated['squeeze'].min(1).max(),
+        holdable=holdable / RATE, fixed_holdable=size(fixed, holdable), regulated_holdable=size(regulated, holdable),
+        fixed_slides=int(fixed['slipping'][:holdable].sum()),
+        grip_fixed=grip(fixed).max(), grip_regulated=grip(regulated).max(),
+        over_fixed=int((grip(fixed) > bound.max_finger_force).sum()),
+        over_regulated=int((grip(regulated) > bound.max_finger_force).sum()),
         finger_regulated=regulated['squeeze'].max(), command=regulated['command'].max(),
-        slip_fixed=int(fixed['slipping'].sum()), slip_regulated=int(regulated['slipping'].sum()))
+        slip_fixed=int(fixed['slipping'].sum()), slip_regulated=int(regulated['slipping'].sum()),
+        freed_fixed=fixed['freed'], freed_regulated=regulated['freed'])
     return row, fixed, regulated
 
 
@@ -81,9 +114,9 @@ def plot(fixed, regulated, path):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    t = np.arange(len(fixed['command'])) / RATE
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     for run, label, style in ((fixed, 'fixed grasp', '--'), (regulated, 'grip controller', '-')):
+        t = np.arange(len(run['command'])) / RATE
         axes[0].plot(t, np.linalg.norm(run['displacement'][:, :2], axis=1) * 1e3, style, label=label)
         axes[1].plot(t, run['command'].max(1), style, label=label)
         axes[2].plot(t, run['squeeze'].min(1), style, label=label)
@@ -133,7 +166,7 @@ def reaction_over_topics(joints, step, repeats=20):
     from std_srvs.srv import SetBool
 
     from msg_conventions import names
-    from msg_conventions.ros import contract_qos, ns_to_stamp
+    from msg_conventions.ros import contract_qos, ns_to_stamp, stamp_to_ns
 
     env = dict(os.environ, PYTHONPATH=str(REPO), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
@@ -145,13 +178,15 @@ def reaction_over_topics(joints, step, repeats=20):
     node = rclpy.create_node('bench_grip', namespace='/gripper')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    received = []
+    received, contacts = [], {}
     pub = node.create_publisher(JointState, names.JOINT_STATES, contract_qos())
-    node.create_subscription(JointState, names.GRIP_CMD,
-                             lambda m: received.append((time.perf_counter(), list(m.effort))), contract_qos())
+    node.create_subscription(JointState, names.GRIP_CMD, lambda m: received.append(
+        (time.perf_counter(), list(m.effort), stamp_to_ns(m.header.stamp))), contract_qos())
+    node.create_subscription(JointState, names.CONTACT_FORCES, lambda m: contacts.setdefault(
+        stamp_to_ns(m.header.stamp), time.perf_counter()), contract_qos())
     enable = node.create_client(SetBool, 'grip_controller/enable')
     joint_names = list(names.joint_names(4))
-    latencies = []
+    latencies, legs = [], []
     try:
         deadline = time.monotonic() + 30
         while (pub.get_subscription_count() == 0 or node.count_publishers(names.GRIP_CMD) == 0
@@ -165,6 +200,7 @@ def reaction_over_topics(joints, step, repeats=20):
             while time.perf_counter() - start < 0.2:
                 executor.spin_once(timeout_sec=0.01)
             received.clear()
+            contacts.clear()
             published_at = None
             next_time = time.perf_counter()
             for k, sample in enumerate(joints):
@@ -173,15 +209,21 @@ def reaction_over_topics(joints, step, repeats=20):
                 msg.header.frame_id = names.DEFAULT_FRAME
                 pub.publish(msg)
                 if k == step:
-                    published_at = time.perf_counter()
+                    published_at, step_stamp = time.perf_counter(), stamp_to_ns(msg.header.stamp)
                 next_time += 1 / RATE
                 while time.perf_counter() < next_time:
                     executor.spin_once(timeout_sec=max(0.0, next_time - time.perf_counter()))
-                if published_at is not None and any(max(e) > FLOOR for _, e in received):
+                if published_at is not None and any(max(e) > FLOOR for _, e, _ in received):
                     break
-            adjusted = [t for t, e in received if max(e) > FLOOR]
+            adjusted = [(t, stamp) for t, e, stamp in received if max(e) > FLOOR]
             if published_at is not None and adjusted:
-                latencies.append(adjusted[0] - published_at)
+                latencies.append(adjusted[0][0] - published_at)
+                # Where the time went: publish -> the estimator's contact_forces of the sample
+                # the controller acted on (received here) -> its grip_cmd (received here).
+                acted_on = contacts.get(adjusted[0][1])
+                legs.append((np.nan, np.nan) if acted_on is None else
+                            (acted_on - published_at - (adjusted[0][1] - step_stamp) * 1e-9,
+                             adjusted[0][0] - acted_on))
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -189,7 +231,25 @@ def reaction_over_topics(joints, step, repeats=20):
         for proc in procs:
             proc.terminate()
             proc.wait(10)
-    return np.array(latencies)
+    return np.array(latencies), np.array(legs).reshape(-1, 2)
+
+
+def freed(value) -> str:
+    return '' if value is None else f' (free at {value:.2f} s)'
+
+
+def must_hold(rows) -> list[str]:
+    """The must-hold per window, over the runs where the fixed grasp slides in it."""
+    out = []
+    for name, fixed_key, regulated_key, slides in (
+            ('until the load exceeds what the bound holds', 'fixed_holdable', 'regulated_holdable', 'fixed_slides'),
+            ('until the regulated grip first reaches the bound', 'fixed_until', 'regulated_until', None)):
+        applies = [r for r in rows if (r[slides] > 0 if slides else r['slip_fixed'] > 0)]
+        held = [r for r in applies if r[regulated_key] <= 0.5 * r[fixed_key]]
+        ratios = ', '.join(f"{r['profile']} {r['seed']}: {r[regulated_key] / r[fixed_key]:.2f}" for r in applies)
+        out.append(f'- {name}: at most half on {len(held)} of the {len(applies)} runs where the fixed '
+                   f'grasp slides ({ratios}).')
+    return out
 
 
 def main():
@@ -202,40 +262,59 @@ def main():
     plot(*runs[('pull_free', 6)], RESULTS / 'grip.png')
     joints, step = step_samples()
     samples = samples_to_adjust(joints, step)
-    latency = reaction_over_topics(joints, step)
+    latency, legs = reaction_over_topics(joints, step)
     bound = GRIPPER.comfort
+    load = os.getloadavg()
     lines = [
         'Closed loop in the simulator (full realism, 12 s at 100 Hz, the nodes\' cores one sample',
         'at a time; the grip acts on the next sample). Displacement: the forearm\'s largest |x, z|',
-        'in the grasp (ground_truth/limb_pose) [mm]; "until bound": before the regulated grip first',
-        f'reaches the comfort bound (goal PWM {bound.max_grip_pwm}; the whole run if it never does).',
-        f'Grip force: the least finger squeeze (true) [N], bound {bound.max_finger_force} N; finger: the',
-        'largest single finger squeeze (the person pushing into a finger adds to it).', '',
-        '| profile | seed | peak |Fx|, |Fz| [N] | displacement fixed / regulated | ratio | until bound [s] '
-        '| fixed / regulated until bound | ratio | grip force fixed / regulated | finger max | '
-        'command max | slipping samples fixed / regulated |',
-        '|---|---|---|---|---|---|---|---|---|---|---|---|',
+        'in the grasp (ground_truth/limb_pose) [mm]. Two windows: "holdable", until the load exceeds',
+        'what the comfort bound holds (the first sliding sample of a grasp held at the bound',
+        'throughout: simulator truth, the same for any controller); "until bound", before the',
+        f'regulated grip first reaches the bound (goal PWM {bound.max_grip_pwm}; the whole run if it never',
+        'does: a controller that closes later looks better on it). Grip force: the least finger',
+        f'squeeze (true) [N], bound {bound.max_finger_force} N, and the samples above it; finger: the',
+        'largest single finger squeeze (the person pushing into a finger adds to it). "free at":',
+        'the forearm left the grasp (no equilibrium even without the person\'s wrench).', '',
+        '| profile | seed | peak |Fx|, |Fz| [N] | displacement fixed / regulated | holdable [s] '
+        '| fixed / regulated, holdable | ratio | fixed slides in it | until bound [s] | fixed / regulated until bound '
+        '| ratio | grip force fixed / regulated (samples > bound) | finger max | command max '
+        '| slipping samples fixed / regulated |',
+        '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|',
     ]
     for r in rows:
         lines.append(
             f"| {r['profile']} | {r['seed']} | {r['peak'][0]:.1f}, {r['peak'][1]:.1f} | "
-            f"{r['fixed']:.2f} / {r['regulated']:.2f} | {r['regulated'] / r['fixed']:.2f} | "
+            f"{r['fixed']:.2f}{freed(r['freed_fixed'])} / {r['regulated']:.2f}{freed(r['freed_regulated'])} | "
+            f"{r['holdable']:.2f} | {r['fixed_holdable']:.2f} / {r['regulated_holdable']:.2f} | "
+            f"{r['regulated_holdable'] / max(r['fixed_holdable'], 1e-12):.2f} | {r['fixed_slides']} | "
             f"{r['until']:.2f} | {r['fixed_until']:.2f} / {r['regulated_until']:.2f} | "
             f"{r['regulated_until'] / max(r['fixed_until'], 1e-12):.2f} | "
-            f"{r['grip_fixed']:.2f} / {r['grip_regulated']:.2f} | {r['finger_regulated']:.2f} | "
-            f"{r['command']:.3f} | {r['slip_fixed']} / {r['slip_regulated']} |")
+            f"{r['grip_fixed']:.2f} ({r['over_fixed']}) / {r['grip_regulated']:.2f} ({r['over_regulated']}) | "
+            f"{r['finger_regulated']:.2f} | {r['command']:.3f} | {r['slip_fixed']} / {r['slip_regulated']} |")
+    finite = legs[np.isfinite(legs).all(axis=1)]
     lines += [
+        '', 'With regulation the largest displacement at most half of the fixed grasp\'s:', '',
+        *must_hold(rows),
+        f'- the command never exceeds the bound: largest {max(r["command"] for r in rows):.3f} '
+        f'(bound {bound.max_grip_pwm}).',
         '', 'Plot (pull_free, seed 6): `bench/results/grip.png`.', '',
         '## Reaction time: a step in load to the first grip adjustment',
         '',
         'A 15 N pull appears between two samples of a held grasp (simulated, full realism). The',
         f'estimate crosses a Table 1 band after {samples} sample(s) of the step (offline, the same',
         'cores). Over topics (force_estimator and grip_controller in their own processes, joint_states',
-        f'played at 100 Hz, {len(latency)} steps): from publishing the first sample after the step to',
+        f'played at 100 Hz, {len(latency)} steps, load average {load[0]:.1f} / {load[1]:.1f} over 1 / 5 min): '
+        'from publishing the first sample after the step to',
         f'receiving the first grip_cmd above the fixed grasp: median {np.median(latency) * 1e3:.1f} ms, '
         f'p90 {np.percentile(latency, 90) * 1e3:.1f} ms, max {latency.max() * 1e3:.1f} ms; '
         f'{int((latency > 0.070).sum())} of {len(latency)} above 70 ms.',
         'All: ' + ', '.join(f'{v * 1e3:.1f}' for v in latency) + ' ms.',
+        'Where the time goes (median / max): joint_states published -> its contact_forces received '
+        f'here {np.median(finite[:, 0]) * 1e3:.1f} / {finite[:, 0].max() * 1e3:.1f} ms (the estimator '
+        f'and one DDS hop); contact_forces -> grip_cmd received {np.median(finite[:, 1]) * 1e3:.1f} / '
+        f'{finite[:, 1].max() * 1e3:.1f} ms (the grip controller and one hop); the rest is the samples the '
+        'estimate needed.' if len(finite) else 'Where the time goes: no contact_forces matched.',
         'Add up to one sample period (10 ms at 100 Hz) for the step falling between two samples.',
         'Yardstick: people adjust their grip in about 70 ms.',
     ]
