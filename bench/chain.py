@@ -24,7 +24,9 @@ publish and at each subscription callback's entry, keyed by the sample's stamp. 
 cost a few µs each, so a breakdown run's total is a little above the plain run's.
 
 Baseline: the three processes once more, each spinning a SingleThreadedExecutor with
-spin_once(timeout_sec=0.1), as the nodes did before the events executor.
+spin_once(timeout_sec=0.1), as the nodes did before the events executor. Floor: three bare
+rclpy nodes (`bench.chain_bare`) passing the same topics with no computation, `rclpy.spin`
+each: what a naive rclpy chain costs on this machine before any work is done.
 
 Writes bench/results/chain.md.
 """
@@ -55,7 +57,8 @@ NODE_MODULES = ('gripper_driver.node', 'force_estimator.node', 'compliance_contr
 PIPELINE_MODULE = 'phri_tools.pipeline'
 WARMUP_S = 2.0
 LABELS = {'three': 'three processes', 'one': 'one process (gripper_pipeline)',
-          'baseline': 'three processes, SingleThreadedExecutor spin_once (before)'}
+          'baseline': 'three processes, SingleThreadedExecutor spin_once (before)',
+          'bare': 'floor: three bare rclpy nodes, no computation (bench.chain_bare)'}
 EVENTS = {
     'write': 'line written', 'read': 'driver read returned',
     'js_pub0': 'joint_states publish called', 'js_pub1': 'joint_states publish returned',
@@ -118,6 +121,9 @@ def node_commands(deployment: str, port: str, traced: Path | None) -> list[list[
         return prefix + ['--ros-args', '-r', '__ns:=/gripper', '--log-level', 'warn', *extra]
     if deployment == 'one':
         return [command(PIPELINE_MODULE, driver + estimator)]
+    if deployment == 'bare':
+        return [[sys.executable, '-m', 'bench.chain_bare', role, *([port] if role == 'reader' else []),
+                 '--ros-args', '-r', '__ns:=/gripper'] for role in ('reader', 'relay', 'controller')]
     return [command(m, extra) for m, extra in zip(NODE_MODULES, (driver, estimator, []))]
 
 
@@ -126,6 +132,7 @@ class Chain:
 
     def __init__(self, deployment: str, port: str, traced: Path | None = None):
         import rclpy
+        self.armed = deployment != 'bare'    # the bare floor has no services and no rules
         from geometry_msgs.msg import TwistStamped
         from rclpy.executors import SingleThreadedExecutor
 
@@ -160,7 +167,7 @@ class Chain:
         from std_srvs.srv import SetBool, Trigger
         self.enable_client = self.node.create_client(SetBool, 'compliance_controller/enable')
         self.tare_client = self.node.create_client(Trigger, 'force_estimator/tare')
-        for client in (self.enable_client, self.tare_client):
+        for client in (self.enable_client, self.tare_client) if self.armed else ():
             if not client.wait_for_service(timeout_sec=timeout):
                 raise RuntimeError(f'{client.srv_name} did not come up')
         deadline = time.monotonic() + timeout
@@ -188,6 +195,8 @@ class Chain:
         """Tare on a still moment of the grasp, then enable, as a user would; the
         CLOCK_REALTIME when the controller was enabled."""
         from std_srvs.srv import SetBool, Trigger
+        if not self.armed:
+            return time.time_ns()
         deadline = time.monotonic() + timeout
         steps = ((self.tare_client, Trigger.Request()), (self.enable_client, SetBool.Request(data=True)))
         for client, request in steps:
@@ -326,7 +335,8 @@ def main(argv=None) -> int:
     parser.add_argument('--rates', default='100,500')
     parser.add_argument('--deployments', default='three,one')
     parser.add_argument('--no-stages', action='store_true', help='skip the per-stage breakdown runs')
-    parser.add_argument('--no-baseline', action='store_true', help='skip the SingleThreadedExecutor runs')
+    parser.add_argument('--no-baseline', action='store_true',
+                        help='skip the SingleThreadedExecutor runs (the nodes before, and the bare floor)')
     parser.add_argument('--writer', type=int, help=argparse.SUPPRESS)
     parser.add_argument('--rate', type=float, help=argparse.SUPPRESS)
     parser.add_argument('--count', type=int, help=argparse.SUPPRESS)
@@ -343,7 +353,7 @@ def main(argv=None) -> int:
     runs = [one_run(d, r, args.seconds) for d in deployments for r in rates]
     for run in runs:
         print(summary_row(run), flush=True)
-    baseline = [] if args.no_baseline else [one_run('baseline', r, args.seconds) for r in rates]
+    baseline = [] if args.no_baseline else [one_run(d, r, args.seconds) for d in ('baseline', 'bare') for r in rates]
     stages = [] if args.no_stages else [traced_run(d, r, args.seconds) for d in deployments for r in rates]
     command = f'.venv/bin/python -m bench.chain --seconds {args.seconds:g} --rates {args.rates} ' \
               f'--deployments {args.deployments}' + (' --no-stages' if args.no_stages else '') + \

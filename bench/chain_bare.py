@@ -1,0 +1,80 @@
+"""The floor for bench.chain: three bare rclpy nodes passing the chain's messages with no
+computation, each spun by `rclpy.spin` (one SingleThreadedExecutor per process).
+
+    python -m bench.chain_bare reader PORT | relay | controller  --ros-args -r __ns:=/gripper
+
+`reader` reads taislab_v8 lines from the port (pyserial, one readline per line) and publishes
+each as joint_states stamped with the time the read returned; `relay` turns each joint_states
+into an interaction_wrench with its stamp; `controller` each wrench into a twist_cmd with its
+stamp. Same topics and contract QoS as the nodes; nothing is parsed, estimated or judged.
+"""
+import sys
+import threading
+import time
+
+import rclpy
+import serial
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from msg_conventions import names
+from msg_conventions.ros import contract_qos, ns_to_stamp
+
+
+def reader(port: str) -> Node:
+    node = rclpy.create_node('bare_reader')
+    publisher = node.create_publisher(JointState, names.JOINT_STATES, contract_qos())
+
+    def read():
+        with serial.Serial(port, 500000, timeout=0.1) as link:
+            while rclpy.ok():
+                if link.readline():
+                    msg = JointState()
+                    msg.header.stamp = ns_to_stamp(time.time_ns())
+                    publisher.publish(msg)
+    threading.Thread(target=read, daemon=True).start()
+    return node
+
+
+def relay() -> Node:
+    node = rclpy.create_node('bare_relay')
+    publisher = node.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, contract_qos())
+
+    def on_joint_state(msg):
+        out = WrenchStamped()
+        out.header.stamp = msg.header.stamp
+        publisher.publish(out)
+    node.create_subscription(JointState, names.JOINT_STATES, on_joint_state, contract_qos())
+    return node
+
+
+def controller() -> Node:
+    node = rclpy.create_node('bare_controller')
+    publisher = node.create_publisher(TwistStamped, names.TWIST_CMD, contract_qos())
+
+    def on_wrench(msg):
+        out = TwistStamped()
+        out.header.stamp = msg.header.stamp
+        publisher.publish(out)
+    node.create_subscription(WrenchStamped, names.INTERACTION_WRENCH, on_wrench, contract_qos())
+    return node
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    role, rest = argv[0], argv[1:]
+    rclpy.init(args=['bare'] + rest)
+    node = reader(rest[0]) if role == 'reader' else {'relay': relay, 'controller': controller}[role]()
+    try:
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
