@@ -1,10 +1,12 @@
 """force_estimator node: joint_states in, interaction_wrench out, one per sample; for a
-compliant gripper also contact_forces (per finger normal, tangential, squeeze: contact.py)."""
+compliant gripper also contact_forces (per finger normal, tangential, squeeze: contact.py)
+and limb_pose (the forearm's displacement in the grasp: limb_pose.py)."""
 import sys
 import time
 from functools import partial
 
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+import numpy as np
+from geometry_msgs.msg import PoseStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -20,6 +22,7 @@ from msg_conventions.ros import (
     RateMeter,
     contract_qos,
     declare_parameters,
+    pose_msg,
     run_node,
     sensor_qos_overrides,
     stamp_to_ns,
@@ -31,6 +34,7 @@ from .contact import ContactForces
 from .estimator import METHODS, EstimatorError, SampleRejected, WrenchEstimator, make_model
 from .filters import FILTERS, MAX_WINDOW, FilterError, output_filters
 from .intent import INTENT_THRESHOLD, intent_vector
+from .limb_pose import LimbPose
 
 PARAMETERS = {
     'gripper': (names.DEFAULT_GRIPPER,
@@ -39,7 +43,7 @@ PARAMETERS = {
     'model_path': ('', 'trained model file from `phri train` (learned and hybrid methods)'),
     'frame_id': (names.DEFAULT_FRAME, 'frame_id of the published wrench (the gripper frame)'),
     'tare_window': (10, 'number of latest samples whose mean wrench ~/tare takes as the zero; also '
-                    'the samples in contact that are the grasp of contact_forces (again after ~/tare)',
+                    'the samples in contact that are the grasp of contact_forces and limb_pose (again after ~/tare)',
                     (1, 100_000)),
     'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
     'filter': ('none', f'filter on interaction_wrench and contact_forces, one of {list(FILTERS)}: the raw '
@@ -83,6 +87,8 @@ class ForceEstimatorNode(Node):
                                           contact_filter)
             self.contact_names = list(names.contact_force_names(self.description.n_fingers))
             self.contact_publisher = self.create_publisher(JointState, names.CONTACT_FORCES, contract_qos())
+            self.limb_pose = LimbPose(self.contacts.model, param('tare_window'))
+            self.limb_pose_publisher = self.create_publisher(PoseStamped, names.LIMB_POSE, contract_qos())
         if self.estimator.needs_actuators:
             # joint_states and both actuator topics of one sample carry the same stamp.
             self.pairer = StampPairer((names.JOINT_STATES, names.ACTUATOR_CURRENT, names.ACTUATOR_PWM))
@@ -147,6 +153,9 @@ class ForceEstimatorNode(Node):
             contact = JointState(name=self.contact_names, effort=contact_effort(*self.contacts.step(sample, stamp_ns)))
             contact.header.stamp, contact.header.frame_id = msg.header.stamp, self.frame_id
             self.contact_publisher.publish(contact)
+            pose = self.limb_pose.step(sample)
+            if np.isfinite(pose).all():      # every finger holds the forearm
+                self.limb_pose_publisher.publish(pose_msg(msg.header.stamp, self.frame_id, *pose))
 
     def drop(self, cause: str, detail: str, count: int = 1):
         self.estimator.reject(cause, count)
@@ -161,6 +170,7 @@ class ForceEstimatorNode(Node):
             return response
         if self.contacts is not None:
             self.contacts.rereference()
+            self.limb_pose.rereference()
         response.success = True
         response.message = (f'tared: offset Fx {offset[0]:.3f} N, Fz {offset[1]:.3f} N, '
                             f'Tz {offset[2]:.4f} N·m')

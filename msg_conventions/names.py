@@ -16,6 +16,7 @@ TWIST_CMD = 'twist_cmd'
 GRIP_CMD = 'grip_cmd'                  # grip controller -> driver: goal PWM duty per actuator joint
 CONTACT_FORCES = 'contact_forces'      # estimator: per-finger normal / tangential / squeeze [N]
 INTENT = 'intent'                      # estimator: the intended force in the X-Z plane, zero for none
+LIMB_POSE = 'limb_pose'                # estimator: the forearm's estimated displacement in the grasp
 DIAGNOSTICS = '/diagnostics'
 
 # Per-finger joint roles, in the order the core's arrays use: [θa, θ1, θ2].

@@ -52,6 +52,7 @@
             <topic>interaction_wrench</topic>
             <topic>contact_forces</topic>
             <topic>intent</topic>
+            <topic>limb_pose</topic>
             <topic>/diagnostics</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
