@@ -3,10 +3,14 @@
 The lateral force Fx and the approach force Fz form the force in the gripper's X-Z plane,
 taken in polar form (ρ, θ). Over the samples where the person pushes (ground-truth
 magnitude above `threshold`): binary intent is the sign of Fx (left/right), discrete
-intent the 90° sector of θ (the four directions ±X, ±Z), continuous intent the mean
-absolute angle error and magnitude error. An estimate of exactly zero (an open hand) has
-no direction: it counts in the magnitude error, not in the angle error (its angle would
-be 0 or 180° by the signs of its zeros, which a mirrored axis flips).
+intent the 90° sector of θ (the four directions ±X, ±Z; also per true direction, as
+Table 3 lists them), continuous intent the mean absolute angle error and magnitude error.
+An estimate of exactly zero (an open hand, or an intent below its threshold: the person
+does not want to move) has no direction: it is a wrong direction in the binary and
+four-way scores (a miss, counted also as `undirected`), it counts in the magnitude error,
+not in the angle error (its angle would be 0 or 180° by the signs of its zeros, which a
+mirrored axis flips). Scored before as the sector of angle 0, it had counted as a push
+along +X, right whenever the person pushed that way.
 """
 from dataclasses import dataclass
 
@@ -19,9 +23,11 @@ KGF = 9.80665   # N per kgf, the paper's unit
 class IntentScores:
     samples: int
     binary_accuracy: float       # fraction of samples with the right sign of Fx
-    four_way_accuracy: float     # fraction with the right 90° sector
+    four_way_accuracy: float     # fraction with the right 90° sector (a zero estimate has none)
     angle_error_deg: float       # mean |θ_est − θ_true| where the estimate is not zero
     magnitude_error_n: float     # mean |ρ_est − ρ_true| [N]
+    direction_accuracy: tuple = (np.nan,) * 4   # per true direction of DIRECTIONS, as Table 3 lists them
+    undirected: float = np.nan   # fraction of the pushes whose estimate is exactly zero (no intent)
 
 
 def intent_scores(estimate: np.ndarray, truth: np.ndarray, threshold: float = 2.0) -> IntentScores:
@@ -35,15 +41,20 @@ def intent_scores(estimate: np.ndarray, truth: np.ndarray, threshold: float = 2.
     sector = lambda z: np.round(np.angle(z) / (np.pi / 2)).astype(int) % 4  # noqa: E731
     lateral = np.abs(true.real) > threshold
     directed = est != 0
+    right = directed & (sector(est) == sector(true))
     binary = float(np.mean(np.sign(est.real[lateral]) == np.sign(true.real[lateral]))) \
         if lateral.any() else np.nan
+    per_direction = tuple(float(np.mean(right[sector(true) == k])) if np.any(sector(true) == k) else np.nan
+                          for k in range(4))
     return IntentScores(
         samples=int(est.size),
         binary_accuracy=binary,
-        four_way_accuracy=float(np.mean(sector(est) == sector(true))),
+        four_way_accuracy=float(np.mean(right)),
         angle_error_deg=float(np.degrees(np.mean(np.abs(np.angle(est[directed] / true[directed])))))
         if directed.any() else np.nan,
         magnitude_error_n=float(np.mean(np.abs(np.abs(est) - np.abs(true)))),
+        direction_accuracy=per_direction,
+        undirected=float(np.mean(~directed)),
     )
 
 

@@ -1,4 +1,5 @@
 """Leave-one-recording-out evaluation: a recording never feeds its own test."""
+import dataclasses
 import subprocess
 import sys
 
@@ -47,16 +48,38 @@ def test_intent_scores_of_a_perfect_and_of_a_mirrored_estimate():
 
 
 def test_intent_scores_do_not_see_a_mirrored_z_axis_nor_the_angle_of_a_zero():
-    """Mirroring Z in both the estimate and the truth (a sign convention) changes no score;
-    an estimate of exactly zero has no direction and stays out of the angle error."""
+    """Mirroring Z in both the estimate and the truth (a sign convention) changes no score
+    but the names of +Z and −Z; an estimate of exactly zero has no direction and stays out
+    of the angle error."""
     rng = np.random.default_rng(3)
     truth = np.column_stack([rng.normal(0, 5, 500), rng.normal(0, 5, 500), np.zeros(500)])
     estimate = truth + rng.normal(0, 2, truth.shape)
     estimate[::7] = 0.0                                     # an open hand reads zero
     mirror = np.array([1.0, -1.0, 1.0])
-    assert intent_scores(estimate * mirror, truth * mirror) == intent_scores(estimate, truth)
+    plain = intent_scores(estimate, truth)
+    up, down = plain.direction_accuracy[1], plain.direction_accuracy[3]
+    swapped = (plain.direction_accuracy[0], down, plain.direction_accuracy[2], up)   # +Z and −Z trade names
+    assert intent_scores(estimate * mirror, truth * mirror) == dataclasses.replace(plain, direction_accuracy=swapped)
     directed = intent_scores(estimate, truth).angle_error_deg
     kept = np.ones(500, bool)
     kept[::7] = False
     only_directed = intent_scores(estimate[kept], truth[kept])
     assert directed == pytest.approx(only_directed.angle_error_deg, rel=1e-12)
+
+
+def test_a_withheld_intent_is_a_miss_in_every_direction_not_a_push_along_x():
+    """An estimate of exactly zero (no intent published) has no direction. Scored as the
+    sector of angle 0 it had counted as a push along +X, right whenever the person pushed
+    that way; it is a miss in each of Table 3's four directions, and counted as one."""
+    truth = np.array([[5.0, 0.0, 0.0], [0.0, 5.0, 0.0], [-5.0, 0.0, 0.0], [0.0, -5.0, 0.0]])
+    none = intent_scores(np.zeros_like(truth), truth)
+    assert none.four_way_accuracy == 0.0 and none.binary_accuracy == 0.0
+    assert none.direction_accuracy == (0.0, 0.0, 0.0, 0.0) and none.undirected == 1.0
+    right = intent_scores(0.5 * truth, truth)
+    assert right.four_way_accuracy == 1.0 and right.direction_accuracy == (1.0, 1.0, 1.0, 1.0)
+    assert right.undirected == 0.0
+    missed_up = truth.copy()
+    missed_up[1] = 0.0
+    one_missed = intent_scores(missed_up, truth)
+    assert one_missed.four_way_accuracy == 0.75 and one_missed.undirected == 0.25
+    assert one_missed.direction_accuracy == (1.0, 0.0, 1.0, 1.0)
