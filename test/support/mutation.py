@@ -19,7 +19,10 @@ TESTS_FOR_MODULE = {
                                   f'{ESTIMATOR_SAFETY}test_tare_of_a_still_grasp_within_the_bound_is_taken'],
     'force_estimator.features': ['test/estimator/test_features.py', 'test/estimator/test_learned_model.py'],
     'force_estimator.learned': ['test/estimator/test_learned_model.py'],
-    'force_estimator.regressors': ['test/estimator/test_regressors.py', 'test/estimator/test_learned_model.py'],
+    # (not the 2-finger SVR of the servos: each SVR mutant refits it, past mutmut's time limit)
+    'force_estimator.regressors': ['test/estimator/test_regressors.py', *(
+        f'test/estimator/test_learned_model.py::test_{name}' for name in (
+            'model_file', 'loaded_model', 'every_kind', 'a_model_for', 'a_pickle'))],
     'gripper_driver.protocols': ['test/driver/test_driver_protocol_wire.py', 'test/driver/test_driver_protocols.py'],
     'gripper_driver.protocols.drops': ['test/driver/test_driver_drops.py', 'test/driver/test_driver_protocols.py'],
     'gripper_driver.link': ['test/driver/test_driver_link_stamps.py', 'test/driver/test_driver_link.py',
