@@ -118,6 +118,11 @@ class LimbPose:
         self._sum = np.zeros(3)
         self._count = 0
 
+    @property
+    def learning(self) -> bool:
+        """Whether the grasp's reference still takes samples (`step` must see them all)."""
+        return self._count < self.window
+
     def absolute(self, joints):
         """The fitted section pose (..., 3) in the gripper frame, NaN where not held."""
         points, touching = pad_surface_points(self.model, joints, self.tissue_stiffness)

@@ -153,9 +153,13 @@ class ForceEstimatorNode(Node):
             contact = JointState(name=self.contact_names, effort=contact_effort(*self.contacts.step(sample, stamp_ns)))
             contact.header.stamp, contact.header.frame_id = msg.header.stamp, self.frame_id
             self.contact_publisher.publish(contact)
-            pose = self.limb_pose.step(sample)
-            if np.isfinite(pose).all():      # every finger holds the forearm
-                self.limb_pose_publisher.publish(pose_msg(msg.header.stamp, self.frame_id, *pose))
+            # A pose is a sample's own fit less the grasp's reference: past the reference, it
+            # is fitted only for a subscriber (a quarter of a millisecond a sample otherwise
+            # spent for nobody); the numbers are the same either way.
+            if self.limb_pose.learning or self.limb_pose_publisher.get_subscription_count():
+                pose = self.limb_pose.step(sample)
+                if np.isfinite(pose).all():      # every finger holds the forearm
+                    self.limb_pose_publisher.publish(pose_msg(msg.header.stamp, self.frame_id, *pose))
 
     def drop(self, cause: str, detail: str, count: int = 1):
         self.estimator.reject(cause, count)

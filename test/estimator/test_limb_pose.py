@@ -1,6 +1,6 @@
 """The forearm's pose in the grasp from the contact geometry (force_estimator.limb_pose)."""
 import numpy as np
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 
 from force_estimator.analytical import AnalyticalModel
@@ -128,3 +128,37 @@ def test_estimator_publishes_limb_pose_per_sample_with_its_stamp():
     np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12)
     assert {poses[s].header.frame_id for s in stamps} == {names.DEFAULT_FRAME}
     assert all(poses[s].pose.position.y == 0.0 for s in stamps)
+
+
+def test_a_late_subscriber_gets_the_poses_of_the_grasp_reference_taken_before_it_came():
+    """Past the grasp's reference the node fits a pose only for a subscriber; one that
+    subscribes later gets the same numbers as if every sample had been fitted."""
+    _, (joints, _, _) = simulate('push_x', Realism.full(), 3.0)
+    joints = joints[50:300]
+    with NodeProcess('force_estimator.node') as node, TestNode() as tn:
+        assert node.wait_for_output('estimating the interaction wrench'), node.text()
+        wrenches, poses = set(), {}
+        pub = tn.node.create_publisher(JointState, names.JOINT_STATES, contract_qos())
+        tn.node.create_subscription(WrenchStamped, names.INTERACTION_WRENCH,
+                                    lambda m: wrenches.add(stamp_to_ns(m.header.stamp)), contract_qos())
+        assert tn.wait_matched(pub), node.text()
+        stamps = [1_000_000_000 + 10_000_000 * k for k in range(len(joints))]
+
+        def send(k):
+            msg = JointState(name=list(names.joint_names(4)), position=joints[k].reshape(-1).tolist())
+            msg.header.stamp = ns_to_stamp(stamps[k])
+            pub.publish(msg)
+            assert tn.wait_until(lambda: stamps[k] in wrenches, 5), node.text()   # handled
+        for k in range(100):          # the reference (10 samples) and more, nobody listening
+            send(k)
+        sub = tn.node.create_subscription(PoseStamped, names.LIMB_POSE, lambda m: poses.__setitem__(
+            stamp_to_ns(m.header.stamp), m), contract_qos())
+        assert tn.wait_matched(sub), node.text()
+        for k in range(100, len(joints)):
+            send(k)
+        assert tn.wait_until(lambda: stamps[-1] in poses, 5), node.text()
+    expected = dict(zip(stamps, LimbPose(MODEL).batch(joints)))
+    assert len(poses) >= 100          # the discovery takes a few samples at most
+    for stamp, msg in poses.items():
+        got = [msg.pose.position.x, msg.pose.position.z, 2 * np.arctan2(msg.pose.orientation.z, msg.pose.orientation.w)]
+        np.testing.assert_allclose(got, expected[stamp], rtol=1e-9, atol=1e-12)
