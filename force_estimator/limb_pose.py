@@ -130,6 +130,9 @@ class LimbPose:
 
     def step(self, joints):
         """The (3,) displacement of one (F, 3) sample; NaN when a finger does not touch."""
+        joints = np.asarray(joints, dtype=float)
+        if not np.all(joints[:, 2] >= self.model.description.contact_threshold):
+            return np.full(3, np.nan)      # not held (the analytical model's in_contact): no fit
         pose = self.absolute(joints)
         if not np.isfinite(pose).all():
             return np.full(3, np.nan)
