@@ -318,6 +318,8 @@ HEADER = ['| deployment | rate (achieved) | p50 ms | p99 ms | max ms | lines tha
 
 def summary_row(run: dict) -> str:
     lat = run['latency_ms']
+    if not len(lat):      # no twist came (e.g. the controller stopped on a stale wrench)
+        lat = np.array([np.nan])
     share = 100.0 * run['lines_with_twist'] / run['lines']
     per_line = run['cpu_s'] / run['cpu_lines'] * 1e6
     split = ''
