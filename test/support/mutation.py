@@ -19,6 +19,9 @@ TESTS_FOR_MODULE = {
                                   f'{ESTIMATOR_SAFETY}test_tare_of_a_still_grasp_within_the_bound_is_taken'],
     'force_estimator.features': ['test/estimator/test_features.py', 'test/estimator/test_learned_model.py'],
     'force_estimator.learned': ['test/estimator/test_learned_model.py'],
+    'force_estimator.filters': ['test/estimator/test_filters.py'],
+    'force_estimator.limb_pose': [f'test/estimator/test_limb_pose.py::test_{name}' for name in (
+        'a_centred', 'a_known_displacement', 'one_sample_at_a_time', 'no_pose_unless')],
     # (not the 2-finger SVR of the servos: each SVR mutant refits it, past mutmut's time limit)
     'force_estimator.regressors': ['test/estimator/test_regressors.py', *(
         f'test/estimator/test_learned_model.py::test_{name}' for name in (
