@@ -37,35 +37,30 @@ def reader(port: str) -> Node:
     return node
 
 
-def relay() -> Node:
-    node = rclpy.create_node('bare_relay')
-    publisher = node.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, contract_qos())
+def relay(name: str, in_type, in_topic: str, out_type, out_topic: str) -> Node:
+    """Each message on in_topic becomes an empty out_type on out_topic with its stamp."""
+    node = rclpy.create_node(name)
+    publisher = node.create_publisher(out_type, out_topic, contract_qos())
 
-    def on_joint_state(msg):
-        out = WrenchStamped()
+    def on_message(msg):
+        out = out_type()
         out.header.stamp = msg.header.stamp
         publisher.publish(out)
-    node.create_subscription(JointState, names.JOINT_STATES, on_joint_state, contract_qos())
+    node.create_subscription(in_type, in_topic, on_message, contract_qos())
     return node
 
 
-def controller() -> Node:
-    node = rclpy.create_node('bare_controller')
-    publisher = node.create_publisher(TwistStamped, names.TWIST_CMD, contract_qos())
-
-    def on_wrench(msg):
-        out = TwistStamped()
-        out.header.stamp = msg.header.stamp
-        publisher.publish(out)
-    node.create_subscription(WrenchStamped, names.INTERACTION_WRENCH, on_wrench, contract_qos())
-    return node
+RELAYS = {
+    'relay': ('bare_relay', JointState, names.JOINT_STATES, WrenchStamped, names.INTERACTION_WRENCH),
+    'controller': ('bare_controller', WrenchStamped, names.INTERACTION_WRENCH, TwistStamped, names.TWIST_CMD),
+}
 
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     role, rest = argv[0], argv[1:]
     rclpy.init(args=['bare'] + rest)
-    node = reader(rest[0]) if role == 'reader' else {'relay': relay, 'controller': controller}[role]()
+    node = reader(rest[0]) if role == 'reader' else relay(*RELAYS[role])
     try:
         rclpy.spin(node)
     except KeyboardInterrupt:
