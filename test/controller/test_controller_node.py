@@ -44,6 +44,7 @@ class Probe:
         node = test_node.node
         self.publisher = node.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, contract_qos())
         self.twists: list[tuple[float, TwistStamped]] = []   # (receipt monotonic time, msg)
+        self.arrival_ns: dict[int, int] = {}    # a twist's stamp -> wall clock of its first arrival
         self.diagnostics: list[DiagnosticArray] = []
         self.lock = threading.Lock()
         self.twist_subscription = node.create_subscription(TwistStamped, names.TWIST_CMD, self._on_twist,
@@ -56,6 +57,7 @@ class Probe:
     def _on_twist(self, msg):
         with self.lock:
             self.twists.append((time.monotonic(), msg))
+            self.arrival_ns.setdefault(stamp_to_ns(msg.header.stamp), time.time_ns())
 
     def call(self, client, request, timeout=10.0):
         assert client.wait_for_service(timeout_sec=timeout), f'{client.srv_name} not available'
@@ -373,12 +375,17 @@ def test_the_input_timeout_is_found_within_a_tick_of_its_expiry(probe):
     start = probe.count()
     ramp = probe.wait_zero(start)
     # The node stamps its stop with its own clock when its tick finds the input stale:
-    # max_input_age after the last wrench's receipt (which follows its stamp by the delivery
-    # time), plus at most one tick (5 ms). The bound is not taken from the code under test:
-    # 0.2 s covers the tick, delivery and scheduling on a loaded machine, and a staleness
-    # check that ran only every second or so fails it.
-    found = (stamp_to_ns(ramp[0].header.stamp) - stamps[-1]) * 1e-9
-    assert LIMITS.max_input_age <= found <= LIMITS.max_input_age + 0.2, found
+    # max_input_age after the last wrench's receipt, plus at most one tick (5 ms). The receipt
+    # lies between the wrench's stamp and the arrival here of the twist it gave, so the stop
+    # is no earlier than max_input_age after the stamp and no later than max_input_age plus a
+    # tick after that arrival. The bound is not taken from the code under test: 0.2 s covers
+    # the tick and scheduling on a loaded machine, and a staleness check that ran only every
+    # second or so fails it. (From the stamp alone, a wrench delivered late, as a reliable
+    # writer's repair can make it, read as a late check.)
+    stop_ns = stamp_to_ns(ramp[0].header.stamp)
+    assert (stop_ns - stamps[-1]) * 1e-9 >= LIMITS.max_input_age
+    found = (stop_ns - probe.arrival_ns[stamps[-1]]) * 1e-9
+    assert found <= LIMITS.max_input_age + 0.2, found
 
 
 def test_a_limit_tightened_while_enabled_holds_from_the_next_wrench(probe):
