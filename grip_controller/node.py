@@ -33,8 +33,12 @@ PARAMETERS = {
     'band_stable': (1.25, 'Table 1: R below this is a loose grip (close 1 step)', (0.1, 5.0)),
     'band_tight': (1.45, 'Table 1: R above this is a tight grip (open 2 steps)', (0.1, 5.0)),
     'step': (0.005, 'goal PWM duty ratio of one step (885 units = 1)', (0.001, 0.1)),
-    'floor': (0.28, "goal PWM duty of the fixed grasp: the grip starts and ends here and never "
-              "goes below (the driver's close_pwm)", (0.0, 1.0)),
+    'force_margin': (0.05, "the estimated grip force is held to the comfort bound's finger force / "
+                     "(1 + this): the estimate's error near the bound, so the true squeeze stays "
+                     "within it (bench.grip)", (0.0, 0.5)),
+    'floor': (0.28, "goal PWM duty of the fixed grasp: the grip starts and ends here and goes "
+              "below only while the grip force is past the comfort bound (the driver's close_pwm)",
+              (0.0, 1.0)),
     'rate': (100.0, 'at most this many grip adjustments per second', (1.0, 1000.0, 'Hz')),
     'max_input_age': (0.1, 'an estimate older than this by its stamp is stale: the grip holds',
                       (0.005, 2.0, 's')),
@@ -54,7 +58,7 @@ class GripControllerNode(Node):
                                  'description: its grip cannot be regulated')
         self.n = self.description.n_fingers
         table = GripTable(p['mu'], p['safety_factor'], p['band_loose'], p['band_stable'],
-                          p['band_tight'], p['step'])
+                          p['band_tight'], p['step'], p['force_margin'])
         self.regulator = GripRegulator(self.n, table, comfort, p['floor'])
         self.min_interval_ns = int(1e9 / p['rate'])
         self.max_age_ns = int(p['max_input_age'] * 1e9)
@@ -76,7 +80,7 @@ class GripControllerNode(Node):
             f'grip controller ready, disabled (call ~/enable): {self.description.name}, mu {table.mu}, '
             f'bands {table.loose}/{table.stable}/{table.tight}, step {table.step}, grip from '
             f'{self.regulator.floor} to the comfort bound {comfort.max_grip_pwm} '
-            f'({comfort.max_finger_force} N a finger)')
+            f'({comfort.max_finger_force} N a finger, estimated grip held to {table.force_limit(comfort):.2f} N)')
 
     def on_contact(self, msg: JointState):
         self.received += 1

@@ -20,21 +20,24 @@ pads: the load a grasp carries by friction shows in T_i only once the pads slide
 - outside the cone (R < loose: the limb slides now) the grip closes at once to what the
   cone asks with the safety factor, command × safety_factor / R (the pads' normal force
   grows in proportion to the command, the servos' torque limit), at least 2 steps, and no
-  further than the squeeze, grown in the same proportion, reaches max_finger_force; a
+  further than the squeeze, grown in the same proportion, reaches the force limit; a
   squeeze past it opens in the same proportion back to it (at least a step);
 - it is given back (tight: open 2 steps) only when the fixed grasp itself would be tight,
   R × floor / command > tight: a ratio that rose because a slip stopped, with the load
   still there, does not open the grip.
 
-The grip never opens below `floor` (the fixed grasp
-it started from: regulation adds grip under load and gives it back after) and never
-closes past the comfort bound of the gripper description: neither past its
-`max_grip_pwm` nor while a finger's squeeze S_i is at its `max_finger_force`. There it
-holds and lets the limb slide out; it never squeezes harder. A squeeze above the bound
-(the person pushing into a finger) opens that finger by a step. A finger whose load
-would need more normal force than the bound gives (safety factor × T_i / μ against its
-pad's normal force scaled up to the bound) is reported `beyond_bound`: the limb will
-slide there whatever the grip does.
+The grip does not open below `floor` (the fixed grasp it started from: regulation adds
+grip under load and gives it back after) for Table 1, and never closes past the comfort
+bound of the gripper description: neither past its `max_grip_pwm` nor past the grip force
+`force_limit` = max_finger_force / (1 + force_margin) (the grip force is the least finger
+squeeze S_i, as estimated; the margin is the estimate's error near the bound, bench.grip).
+The bound is on the force: a pull wedging the forearm into the fingers raises the squeeze
+with no more command, so an estimated grip force past the limit opens the grip in
+proportion (at least a step), below the floor if that is what it takes, whatever Table 1
+asks. There it holds and lets the limb slide out; it never squeezes harder, so a person
+who wants out gets out. A finger whose load would need more normal force than the bound
+gives (safety factor × T_i / μ against its pad's normal force scaled up to the limit) is
+reported `beyond_bound`: the limb will slide there whatever the grip does.
 """
 from dataclasses import dataclass
 
@@ -61,6 +64,7 @@ class GripTable:
     stable: float = 1.25            # R from loose to this: loose grip, close 1 step
     tight: float = 1.45             # R above this: tight grip, open 2 steps
     step: float = 0.005             # goal PWM duty per step (≈ 4.4 of the XC430's 885 units)
+    force_margin: float = 0.05      # the grip force estimate's error near the bound (bench.grip)
 
     def __post_init__(self):
         if not 0 < self.mu <= 2:
@@ -72,6 +76,13 @@ class GripTable:
                                  f'{self.loose}, {self.stable}, {self.tight}')
         if not 0 < self.step <= 0.1:
             raise RegulatorError(f'step must be in (0, 0.1] duty, got {self.step}')
+        if not 0 <= self.force_margin <= 0.5:
+            raise RegulatorError(f'force_margin must be in [0, 0.5], got {self.force_margin}')
+
+    def force_limit(self, comfort: ComfortBound) -> float:
+        """The estimated grip force [N] the regulator holds to: the comfort bound's finger
+        force less the estimate's error there, so that the true squeeze stays within it."""
+        return comfort.max_finger_force / (1.0 + self.force_margin)
 
 
 def ratio(normal, tangential, mu):
@@ -122,21 +133,22 @@ class GripRegulator:
         # squeeze every finger applies, the least of them: a finger's excess over it is the
         # person pushing into that finger, not the grip.
         grip = squeeze.min()
+        limit = t.force_limit(c)
         action = np.full_like(action, action.max())
-        if action.max() == OPEN_2 and (r.min() * self.floor / self.command.max() <= t.tight):
+        if action.max() == OPEN_2 and r.min() * self.floor <= t.tight * self.command.max():
             # T_i is blind to the pads' static shear (the frictionless model): once a slip
             # stops, the load is still there and T_i no longer shows it. So the grip is given
             # back only when the fixed grasp itself would hold the load with a tight margin
             # (normal force in proportion to the command): the load has gone.
             action = np.full_like(action, HOLD)
-        at_bound = grip >= c.max_finger_force or self.command.max() >= c.max_grip_pwm
+        at_bound = grip >= limit or self.command.max() >= c.max_grip_pwm
         closing = action > 0
         action = np.where(closing & at_bound, HOLD, action)
-        if grip > c.max_finger_force:
+        if grip > limit:
             action = np.minimum(action, OPEN_1)
         self.at_bound = closing & at_bound
         with np.errstate(divide='ignore', invalid='ignore'):
-            at_most = np.where(squeeze > 0, np.asarray(normal, float) * c.max_finger_force / squeeze, 0.0)
+            at_most = np.where(squeeze > 0, np.asarray(normal, float) * limit / squeeze, 0.0)
         self.beyond_bound = t.safety_factor * tangential / t.mu > at_most
         self.actions = action
         change = action * t.step
@@ -147,14 +159,17 @@ class GripRegulator:
             # The squeeze grows in the same proportion: no further than to the finger-force
             # bound (conservative: the person's part of the squeeze does not grow with it).
             with np.errstate(divide='ignore'):
-                wanted = self.command * min(t.safety_factor / r.min(), c.max_finger_force / grip)
+                wanted = self.command * min(t.safety_factor / r.min(), limit / grip)
             change = np.maximum(change, wanted - self.command)
-        if grip > c.max_finger_force:
-            # Every finger squeezes past the bound (a pull wedging the forearm into a grip at
-            # the bound): back, in the same proportion, to where the squeeze would be at the
-            # bound, at least a step; the floor still holds, so the limb is let slide out.
-            change = np.minimum(change, self.command * (c.max_finger_force / grip - 1.0))
-        self.command = np.clip(self.command + change, self.floor, c.max_grip_pwm)
+        low = self.floor
+        if grip > limit:
+            # The grip force is past the bound (a pull wedging the forearm into the fingers
+            # adds to the squeeze the command asks): back, in the same proportion, to where the
+            # squeeze would be at the bound, at least a step, below the fixed grasp if that is
+            # what it takes: the bound is on the force, and the limb is let slide out.
+            low = 0.0
+            change = np.minimum(change, self.command * (limit / grip - 1.0))
+        self.command = np.clip(self.command + change, low, c.max_grip_pwm)
         return self.command.copy()
 
     def run(self, normal, tangential, squeeze) -> np.ndarray:

@@ -20,6 +20,7 @@ from grip_controller.regulator import (
 TABLE = GripTable()
 COMFORT = ComfortBound(max_finger_force=10.0, max_grip_pwm=0.46)
 FLOOR = 0.28
+LIMIT = 10.0 / 1.05      # the estimated grip force held to: the bound less the 5 % margin
 
 
 def test_table_1_bands_and_eq_1():
@@ -54,8 +55,14 @@ def test_the_finger_that_needs_most_moves_the_whole_grip():
 
 def test_closing_to_the_cone_stops_where_the_squeeze_would_reach_the_bound():
     """R = 0.5 asks for 0.30 x 1.2 / 0.5 = 0.72; a squeeze of 8 N grown in the same
-    proportion reaches the 10 N bound at 0.30 x 10 / 8 = 0.375: the grip goes there."""
+    proportion reaches the 10 N bound less the estimate's 5 % margin at 0.30 x 9.52 / 8 =
+    0.357: the grip goes there."""
+    assert TABLE.force_limit(COMFORT) == pytest.approx(LIMIT)
     reg = regulator()
+    reg.command[:] = 0.30
+    u = reg.update(np.full(4, 2.0), np.full(4, 2.0), np.full(4, 8.0))
+    np.testing.assert_allclose(u, 0.30 * LIMIT / 8.0)
+    reg = GripRegulator(4, GripTable(force_margin=0.0), COMFORT, FLOOR)     # no margin: to 10 N
     reg.command[:] = 0.30
     u = reg.update(np.full(4, 2.0), np.full(4, 2.0), np.full(4, 8.0))
     np.testing.assert_allclose(u, 0.30 * COMFORT.max_finger_force / 8.0)
@@ -81,28 +88,49 @@ def test_the_grip_is_given_back_only_when_the_fixed_grasp_would_hold_the_load():
 def test_comfort_bound_caps_the_grip_and_the_limb_is_let_slide():
     """A load no grip within the bound holds: the grip closes to max_grip_pwm and stays
     there (reported beyond the bound), never above; a squeeze already at the finger-force
-    bound stops closing at once; a grip squeezing past it opens back in proportion."""
+    limit stops closing at once; a grip squeezing past it opens back in proportion."""
     reg = regulator()
     commands = [reg.update(np.full(4, 2.0), np.full(4, 5.0), np.full(4, 5.0)) for _ in range(60)]
     assert np.max(commands) == pytest.approx(COMFORT.max_grip_pwm)
     np.testing.assert_allclose(commands[-1], COMFORT.max_grip_pwm)
     assert reg.at_bound.all() and reg.beyond_bound.all()
-    # 1.2 x 5 / 0.5 = 12 N needed of the pad, which at the bound has 2 x 10 / 5 = 4 N
+    # 1.2 x 5 / 0.5 = 12 N needed of the pad, which at the bound has 2 x 9.52 / 5 = 3.8 N
     reg = regulator()
-    u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [10.0, 12.0, 11.0, 10.5])
+    u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [LIMIT, 12.0, 11.0, 10.5])
     np.testing.assert_allclose(u, FLOOR)
     assert reg.actions.tolist() == [HOLD] * 4
-    reg.command[:] = 0.40          # a grip force past the bound: back in proportion to it
+    reg.command[:] = 0.40          # a grip force past the limit: back in proportion to it
     u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [10.2, 12.0, 11.0, 10.5])
-    np.testing.assert_allclose(u, 0.40 * COMFORT.max_finger_force / 10.2)
+    np.testing.assert_allclose(u, 0.40 * LIMIT / 10.2)
     assert reg.actions.tolist() == [OPEN_1] * 4
     reg.command[:] = 0.40          # ... at least a step
-    u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [10.05, 12.0, 11.0, 10.5])
+    u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [LIMIT + 0.02, 12.0, 11.0, 10.5])
     np.testing.assert_allclose(u, 0.40 - TABLE.step)
     # a person pushing into one finger (its squeeze alone above the bound) is not the grip
     reg = regulator()
     u = reg.update(np.full(4, 2.0), [0.0, 1.2, 0.0, 0.0], [12.0, 5.0, 5.0, 12.0])
     np.testing.assert_allclose(u, FLOOR * TABLE.safety_factor / (0.5 * 2.0 / 1.2))
+
+
+def test_the_grip_opens_when_the_estimated_squeeze_exceeds_the_bound_below_the_fixed_grasp_if_need_be():
+    """The bound is on the force: a pull wedging the forearm into the fingers raises every
+    finger's squeeze with no more command. Past the limit the grip opens in proportion to
+    it, from the fixed grasp too (the limb is let slide out), whatever Table 1 asks (here
+    R = 0.5 x 1 / 2 = 0.25: no grip, close); within the limit again it goes back to the
+    fixed grasp and closes from there as the squeeze allows."""
+    reg = regulator()
+    u = reg.update(np.full(4, 1.0), np.full(4, 2.0), [12.0, 13.0, 12.5, 14.0])
+    np.testing.assert_allclose(u, FLOOR * LIMIT / 12.0)
+    assert (u < FLOOR).all() and reg.actions.tolist() == [OPEN_1] * 4
+    u = reg.update(np.full(4, 1.0), np.full(4, 2.0), np.full(4, 30.0))
+    np.testing.assert_allclose(u, FLOOR * LIMIT / 12.0 * LIMIT / 30.0)
+    for _ in range(200):                        # a wedge no opening relieves: open, to zero
+        u = reg.update(np.full(4, 1.0), np.full(4, 2.0), np.full(4, 30.0))
+    np.testing.assert_allclose(u, 0.0)
+    u = reg.update(np.full(4, 1.0), np.full(4, 2.0), np.full(4, 9.0))       # within: the floor
+    np.testing.assert_allclose(u, FLOOR)
+    u = reg.update(np.full(4, 1.0), np.full(4, 2.0), np.full(4, 9.0))       # then closes
+    np.testing.assert_allclose(u, FLOOR * LIMIT / 9.0)
 
 
 def test_offline_run_is_the_same_as_one_estimate_at_a_time():
@@ -117,7 +145,8 @@ def test_offline_run_is_the_same_as_one_estimate_at_a_time():
 
 @pytest.mark.parametrize('kwargs, match', [
     (dict(mu=0.0), 'mu'), (dict(safety_factor=0.9), 'safety_factor'),
-    (dict(loose=1.3), 'bands'), (dict(step=0.0), 'step')])
+    (dict(loose=1.3), 'bands'), (dict(step=0.0), 'step'), (dict(force_margin=-0.01), 'force_margin'),
+    (dict(force_margin=0.51), 'force_margin')])
 def test_bad_parameters_are_refused(kwargs, match):
     with pytest.raises(RegulatorError, match=match):
         GripTable(**kwargs)
@@ -132,6 +161,8 @@ def test_the_parameter_ranges_are_inclusive_where_they_say_so():
     GripTable(safety_factor=1.0)
     GripTable(safety_factor=3.0)                      # [1, 3]
     GripTable(mu=2.0, step=0.1)                       # (0, 2], (0, 0.1]
+    GripTable(force_margin=0.0)
+    GripTable(force_margin=0.5)                       # [0, 0.5]
     with pytest.raises(RegulatorError, match='bands'):
         GripTable(stable=1.45, tight=1.45)            # loose < stable < tight, strictly
     with pytest.raises(RegulatorError, match='bands'):
@@ -161,6 +192,6 @@ def test_a_loose_grip_at_the_squeeze_bound_holds_one_step_as_two():
     for tangential, action in ((0.9, CLOSE_1), (1.2, CLOSE_2)):
         assert table_action(ratio(2.0, tangential, TABLE.mu), TABLE) == action
         reg = regulator()
-        u = reg.update(np.full(4, 2.0), np.full(4, tangential), np.full(4, COMFORT.max_finger_force))
+        u = reg.update(np.full(4, 2.0), np.full(4, tangential), np.full(4, LIMIT))
         np.testing.assert_allclose(u, FLOOR)
         assert reg.actions.tolist() == [HOLD] * 4 and reg.at_bound.all()
