@@ -163,3 +163,20 @@ gripper_driver.sim.profiles.xǁProfileǁsample__mutmut_5:
   reason: >-
     t only enters float arithmetic with the float pulse starts, lengths and tremor phases:
     integer or float times give the same wrench.
+force_estimator.estimator.xǁWrenchEstimatorǁ_plausible__mutmut_5:
+  line: "ok = bool((values > self._low).all() and (values <= self._high).all())"
+  reason: >-
+    _plausible is only estimate_one's fast path: a sample it does not pass goes through
+    the full, inclusive check (input_causes), which passes a joint on its lower bound. The
+    same sample is estimated, only by the slower path.
+force_estimator.estimator.xǁWrenchEstimatorǁ_plausible__mutmut_18:
+  line: "and (pwm > limits.pwm[0]).all() and (pwm <= limits.pwm[1]).all())"
+  reason: >-
+    As for the joints' bound: a PWM on its lower limit fails only the fast path, and the
+    full, inclusive check (SignalLimits.actuators_within) passes it; the same estimate.
+gripper_driver.link.xǁSerialLinkǁ_open__mutmut_18:
+  line: "self._open_error_logged = None"
+  reason: >-
+    The field only answers whether the next failure's message differs from the one last
+    logged; a message is always a non-empty string, so None and '' both differ from every
+    one of them: the next failure after an open is logged either way.

@@ -122,6 +122,36 @@ def test_v8_commands():
     assert v8.close_pwm(0.28) == b'248,248,248,248\n'       # 0.28 x 885 = 247.8
     assert v8.open(0.15) == b'-133,-133,-133,-133\n'
     assert v8.relax() == b'0,0,0,0\n'
+    with pytest.raises(ProtocolError, match='^taislab_v8 commands goal PWM only; use close_mode pwm$'):
+        v8.close_current(0.2)
+
+
+def test_v8_a_line_beyond_printable_ascii_is_garbage():
+    """DEL (0x7f) is no printable character: the line is garbage, not a bad number."""
+    parser = make_protocol('taislab_v8', 4).parser()
+    parser.feed(b'\r\n')
+    good = v8_line([1.0] * 12)
+    assert parser.feed(good.replace(b'1.00', b'1.0\x7f', 1) + good) != []
+    assert parser.dropped == {'partial_first_line': 1, 'garbage': 1}
+
+
+def test_v8_the_first_line_after_a_start_is_dropped_with_the_reason():
+    parser = make_protocol('taislab_v8', 4).parser()
+    first = []
+    parser.drops.on_first = lambda cause, detail: first.append((cause, detail))
+    assert parser.feed(b'.25\t1.00\t\r\n') == []
+    assert first == [('partial_first_line', 'first line after (re)start discarded')]
+
+
+def test_v8_an_overlong_line_over_several_reads_is_one_drop_and_its_tail_no_other():
+    parser = make_protocol('taislab_v8', 4).parser()
+    parser.feed(b'\r\n')
+    good = v8_line([1.0] * 12)
+    for _ in range(3):                              # 3 reads of 300 bytes with no line end
+        assert parser.feed(b'1.00\t' * 60) == []
+    decoded = parser.feed(b'1.00\t\r\n' + good)     # the tail of that line, then a good one
+    assert [flat(d) for d in decoded] == [v8_expected(good)]
+    assert parser.dropped == {'partial_first_line': 1, 'overlong_line': 1}
 
 
 # -- phri_frame_v1 ---------------------------------------------------------------------------

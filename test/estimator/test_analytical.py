@@ -84,6 +84,14 @@ def test_one_sample_at_a_time_gives_the_batch_numbers_exactly(grasps):
     np.testing.assert_array_equal(batch, one_by_one)
 
 
+def test_the_hybrids_features_are_the_wrench_then_each_fingers_forces_batch_or_one(grasps):
+    """[Fx, Fz, Tz, fx_1..n, fz_1..n]: the columns the hybrid model was trained on."""
+    fx, fz = MODEL.finger_forces(grasps[:50])
+    features = MODEL.wrench_and_finger_forces(grasps[:50])
+    np.testing.assert_array_equal(features, np.concatenate([MODEL.wrench(grasps[:50]), fx, fz], axis=1))
+    np.testing.assert_array_equal(MODEL.wrench_and_finger_forces(grasps[7]), features[7])   # one sample
+
+
 def test_any_finite_configuration_gives_a_finite_wrench():
     rng = np.random.default_rng(7)
     joints = rng.uniform(-np.pi, np.pi, size=(20000, 4, 3))

@@ -7,6 +7,7 @@ from force_estimator.learned import save_model
 from force_estimator.training import Recording, fit
 from gripper_driver.sim.simulator import Realism
 from gripper_model.description import load_description
+from msg_conventions.names import JOINT_ROLES
 from phri_tools.bagio import read_gripper_bag
 from phri_tools.synth import simulate
 from test.support.paths import REAL_BAGS
@@ -29,6 +30,7 @@ def test_tare_is_the_mean_of_exactly_the_latest_window_of_estimates(grasps):
     assert np.ptp(raw[-window:], axis=0).min() > 0.01, 'the window must hold distinct wrenches'
     for sample in samples:
         estimator.estimate_one(sample)
+    assert estimator.estimated == len(samples)          # the count /diagnostics reports
     offset = estimator.tare()
     np.testing.assert_allclose(offset, raw[-window:].mean(axis=0), rtol=0, atol=1e-12)
     # a mean of one more or one fewer sample is measurably another offset
@@ -44,6 +46,48 @@ def test_tare_is_the_mean_of_exactly_the_latest_window_of_estimates(grasps):
 def test_tare_before_any_estimate_is_a_clear_error():
     with pytest.raises(EstimatorError, match='no sample estimated yet'):
         WrenchEstimator(AnalyticalEstimate(FOUR)).tare()
+
+
+class Scripted:
+    """A model stream that gives the wrenches it is given, one a sample, to put a chosen
+    window in front of the tare."""
+
+    def __init__(self, wrenches):
+        self.wrenches = iter(np.asarray(wrenches, float))
+
+    def step(self, joints, current=None, pwm=None):
+        return next(self.wrenches)
+
+
+def tare_after(wrenches, grasps):
+    estimator = WrenchEstimator(AnalyticalEstimate(FOUR), tare_window=len(wrenches))
+    estimator.stream = Scripted(wrenches)
+    for _ in wrenches:
+        estimator.estimate_one(grasps[0])
+    return estimator
+
+
+def test_a_refused_tare_states_each_components_spread_and_offset(grasps):
+    moving = tare_after([[0.0, 0.0, 0.0], [0.5, 2.0, 0.04]] * 5, grasps)      # Fz spreads 2 N
+    with pytest.raises(EstimatorError) as refused:
+        moving.tare()
+    assert 'spread Fx 0.50 N, Fz 2.00 N, Tz 0.040 N·m over the window' in str(refused.value)
+    pushed = tare_after([[1.0, 20.0, 0.3]] * 10, grasps)                       # Fz 20 N beyond 10 N
+    with pytest.raises(EstimatorError) as refused:
+        pushed.tare()
+    assert 'the offset (Fx 1.0 N, Fz 20.0 N, Tz 0.30 N·m) exceeds 10 N / 0.5 N·m' in str(refused.value)
+    assert np.all(moving.offset == 0.0) and np.all(pushed.offset == 0.0)
+
+
+def test_a_finger_touches_the_limb_from_its_distal_joint_at_the_contact_threshold_on():
+    estimator = WrenchEstimator(AnalyticalEstimate(FOUR), contact_threshold=FOUR.contact_threshold)
+    distal = JOINT_ROLES.index('distal')
+    joints = np.zeros((4, 3))
+    joints[2, distal] = FOUR.contact_threshold
+    assert estimator.grasping(joints)
+    joints[2, distal] = np.nextafter(FOUR.contact_threshold, 0.0)
+    assert not estimator.grasping(joints)
+    assert WrenchEstimator(AnalyticalEstimate(FOUR)).grasping(joints)   # no threshold: cannot tell
 
 
 def test_a_sample_with_a_non_finite_joint_the_model_reads_is_refused(grasps):
