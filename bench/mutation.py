@@ -21,6 +21,7 @@ import io
 import json
 import math
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -73,18 +74,40 @@ def sample(names: list[str], cap: int) -> list[str]:
     return [names[(i * (len(names) - 1)) // (cap - 1)] for i in range(cap)]
 
 
+def cpu_seconds() -> float:
+    """CPU time of this process and of every child process it has waited for."""
+    me, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + children.ru_utime + children.ru_stime
+
+
+def _process_cpu_seconds(pid: int) -> float:
+    """CPU time of a running process and of the children it has waited for (/proc)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rpartition(')')[2].split()
+    return sum(int(x) for x in fields[11:15]) / os.sysconf('SC_CLK_TCK')   # utime .. cstime
+
+
 def run_mutmut(chosen: list[str]) -> float:
-    """Run mutmut on the chosen mutants; returns its wall time in seconds."""
+    """Run mutmut on the chosen mutants; returns the CPU seconds it spent before testing
+    the mutants (its stats and clean-test runs: one process at a time)."""
     mutmut = Path(sys.executable).with_name('mutmut')
-    start = time.monotonic()
+    serial, seen = None, 0
     with open(LOG, 'w') as log:
-        done = subprocess.run([str(mutmut), 'run', '--max-children', str(os.cpu_count() or 2), *chosen],
-                              cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
-    elapsed = time.monotonic() - start
-    if done.returncode != 0:
-        sys.exit(f'mutmut run failed (exit {done.returncode}); its output is in {LOG}')
+        proc = subprocess.Popen([str(mutmut), 'run', '--max-children', str(os.cpu_count() or 2), *chosen],
+                                cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
+        while proc.poll() is None:
+            time.sleep(0.5)
+            if serial is None:
+                with open(LOG, 'rb') as text:
+                    text.seek(max(0, seen - 64))
+                    tail = text.read()
+                seen += len(tail)
+                if b'Running mutation testing' in tail:
+                    with contextlib.suppress(OSError):
+                        serial = _process_cpu_seconds(proc.pid)
+    if proc.returncode != 0:
+        sys.exit(f'mutmut run failed (exit {proc.returncode}); its output is in {LOG}')
     (MUTANTS / 'chosen.json').write_text(json.dumps(chosen))
-    return elapsed
+    return serial or 0.0
 
 
 def source_revision() -> str:
@@ -192,7 +215,14 @@ def _interval(killed: int, n: int) -> str:
     return f'{100 * (centre - half):.0f}-{100 * min(1.0, centre + half):.0f} %'
 
 
-def report(rows: dict[str, ModuleScore], stale, elapsed: float, load: tuple[str, str]) -> list[str]:
+def quiet_minutes(cpu: dict) -> float:
+    """The run's wall time on an idle machine: its one-process-at-a-time part (making the
+    mutants, mutmut's stats and clean-test runs) in full, the rest (the mutants, on every
+    core) shared by the cores. An upper estimate: making the mutants uses every core too."""
+    return (cpu['serial'] + (cpu['total'] - cpu['serial']) / (os.cpu_count() or 1)) / 60
+
+
+def report(rows: dict[str, ModuleScore], stale, elapsed: float, load: tuple[str, str], cpu=None) -> list[str]:
     source = MUTANTS / 'source.txt'
     lines = [f'Mutants made from: {source.read_text().strip()}' if source.exists() else 'Mutants made from: unknown',
              '',
@@ -210,6 +240,10 @@ def report(rows: dict[str, ModuleScore], stale, elapsed: float, load: tuple[str,
              f'workers); load average (1, 5, 15 min) at the start: {load[0]}, at the end: {load[1]} '
              '(the machine is shared with other work).',
              '',
+             *([f'CPU time of all its processes: {cpu["total"] / 60:.1f} min, {cpu["serial"] / 60:.1f} of them '
+                'one process at a time (making the mutants, mutmut\'s stats and clean-test runs); on '
+                f'this machine idle, that is about {quiet_minutes(cpu):.1f} min of wall time (the one-at-a-time '
+                f'part in full, the rest shared by the {os.cpu_count()} cores).', ''] if cpu else []),
              '| module | mutants | run | killed | % | target | excluded as equivalent | 95 % interval |',
              '|---|---|---|---|---|---|---|---|']
     for module, row in rows.items():
@@ -244,11 +278,12 @@ def main(argv=None):
     if args.all and not args.modules:
         parser.error('--all needs --modules (the whole run samples, to fit its 20 minutes)')
     before = _load()
-    start = time.monotonic()
+    start, cpu_start = time.monotonic(), cpu_seconds()
     if args.report:
         chosen = json.loads((MUTANTS / 'chosen.json').read_text())
         run = json.loads((MUTANTS / 'run.json').read_text())
         elapsed, before, after = run['elapsed'], run['load_before'], run['load_after']
+        cpu = run.get('cpu')
         every = run.get('all', False)
     else:
         revision = source_revision()
@@ -259,16 +294,18 @@ def main(argv=None):
             sys.exit(f'not a mutated module: {", ".join(sorted(unknown))} (setup.cfg [mutmut] only_mutate)')
         chosen = [name for module, names in generated.items() if not args.modules or module in args.modules
                   for name in (names if args.all else sample(names, cap_of(module)))]
-        run_mutmut(chosen)
+        serial = cpu_seconds() - cpu_start      # making the mutants
+        serial += run_mutmut(chosen)
         elapsed, after = time.monotonic() - start, _load()
+        cpu = {'total': cpu_seconds() - cpu_start, 'serial': serial}
         every = args.all
         (MUTANTS / 'run.json').write_text(json.dumps({'elapsed': elapsed, 'load_before': before,
-                                                      'load_after': after, 'all': every}))
+                                                      'load_after': after, 'all': every, 'cpu': cpu}))
     results = load_results()
     modules = {module for module, codes in results.items() if any(name in codes for name in chosen)}
     whole = modules == set(results) and not every
     rows, stale = score(results, set(chosen), load_equivalent(), None if whole else modules)
-    lines = report(rows, stale, elapsed, (before, after))
+    lines = report(rows, stale, elapsed, (before, after), cpu)
     if whole:
         write_results('mutation', 'Mutation testing of the ROS-free cores', lines)
     else:
