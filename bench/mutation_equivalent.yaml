@@ -180,3 +180,29 @@ gripper_driver.link.xǁSerialLinkǁ_open__mutmut_18:
     The field only answers whether the next failure's message differs from the one last
     logged; a message is always a non-empty string, so None and '' both differ from every
     one of them: the next failure after an open is logged either way.
+gripper_driver.protocols.drops.x_implausible__mutmut_6:
+  line: "joints = np.asarray(joints, dtype=None)"
+  reason: >-
+    Every caller passes float64 joints (the V8 parser's np.radians, the frame parser's
+    integers scaled by 1e-6, the driver node's completed float array): asarray of a float
+    array is that array, with dtype float or none.
+gripper_driver.protocols.drops.x_implausible__mutmut_8:
+  line: "joints = np.asarray(joints, )"
+  reason: >-
+    The same as mutant 6 (dtype left out instead of None): every caller's joints are float64
+    already.
+force_estimator.filters.xǁNoFilterǁbatch__mutmut_4:
+  line: "return np.asarray(values, )"
+  reason: >-
+    Both callers pass float arrays (the estimator's wrench, made by np.full(..., nan); the
+    contact forces' concatenated float columns): asarray returns them unchanged either way.
+force_estimator.filters.xǁRandomWalkKalmanǁbatch__mutmut_5:
+  line: "values = np.asarray(values, )"
+  reason: >-
+    The values only reach step(), which converts each row to float itself, and the output
+    is its own float array (np.full of NaN): integers in would give the same floats out.
+force_estimator.filters.xǁ_Gapǁrestart__mutmut_11:
+  line: "return previous is None or not 0 <= self.last - previous <= RESET_GAP * 1000000001.0"
+  reason: >-
+    RESET_GAP is 0.1 s, so the bound moves from 100 000 000 ns to 100 000 000.1 ns: no gap
+    of whole nanoseconds (stamps are integers) lies between the two.

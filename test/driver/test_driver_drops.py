@@ -65,3 +65,14 @@ def test_drops_are_counted_by_cause_the_first_of_each_reported_and_benign_ones_n
     assert counter.total == 5 and counter.faults == 4
     assert first == [('partial_first_line', 'start'), ('checksum', 'bad CRC')]
     assert counter.last_error == 'checksum: bad CRC again' and math.isfinite(counter.last_error_time)
+
+
+def test_a_counter_that_dropped_nothing_has_no_reason_older_than_any_error():
+    """/diagnostics shows the newer of the link's and the parser's last errors, by time: a
+    parser that dropped nothing shows an empty reason and loses to any error."""
+    fresh, dropped = DropCounter(), DropCounter()
+    dropped.drop('checksum', 'bad CRC')
+    assert fresh.last_error == '' and fresh.total == fresh.faults == 0
+    assert fresh.last_error_time == -math.inf
+    newest = max((fresh.last_error_time, fresh.last_error), (dropped.last_error_time, dropped.last_error))
+    assert newest[1] == 'checksum: bad CRC'

@@ -201,3 +201,10 @@ def test_bad_filters_are_refused_with_the_reason():
         RandomWalkKalman([1.0, np.nan], [1.0, 1.0])
     with pytest.raises(FilterError, match="no Kalman noises fitted for gripper 'uma_2f_rigid'"):
         output_filters('uma_2f_rigid', 2, 'kalman')
+
+
+def test_the_wrench_and_the_contact_forces_get_a_moving_average_of_the_same_window():
+    wrench_filter, contact_filter = output_filters('taislab_4f_compliant', 4, 'moving_average', 5)
+    assert (wrench_filter.kind, wrench_filter.window) == (contact_filter.kind, contact_filter.window) == (
+        'moving_average', 5)
+    assert [f.kind for f in output_filters('taislab_4f_compliant', 4, 'none')] == ['none', 'none']
