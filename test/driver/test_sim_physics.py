@@ -1,5 +1,6 @@
 """The grasp simulator's physics: same physics as the estimator, real equilibria, its API."""
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -257,3 +258,21 @@ def test_bad_step_inputs_are_refused_and_lose_nothing():
         sim.step(0.0)
     again = sim.step(0.01, human_wrench=(0, 0, 0))
     np.testing.assert_allclose(again.joints, first.joints, atol=1e-9)
+
+
+def test_the_servo_dynamics_are_eq_5_its_inertia_and_back_emf_damping():
+    """With dynamics, the servo's generalised force gains −J_m θ̈a − B_m θ̇a (eq. 5), the
+    derivatives by backward differences over the two samples before; nothing else moves."""
+    sim = GraspSimulator(FOUR, 'hold', seed=1)
+    servo = sim.config.servo
+    assert servo.inertia > 0 and servo.damping > 0
+    theta_a = sim.state[0:12:3]
+    dt, previous, before = 0.01, theta_a - 0.002, theta_a - 0.005
+    static = replace(sim._inputs(np.zeros(3), dt, False), theta_a_prev=previous, theta_a_prev2=before)
+    still, moving = (sim.physics.evaluate(sim.state, replace(static, dynamics=d)) for d in (False, True))
+    expected = (-servo.inertia * (theta_a - 2 * previous + before) / dt ** 2
+                - servo.damping * (theta_a - previous) / dt)
+    np.testing.assert_allclose(moving.finger_residual[:, 0] - still.finger_residual[:, 0], expected,
+                               rtol=1e-9, atol=1e-15)
+    np.testing.assert_array_equal(moving.finger_residual[:, 1:], still.finger_residual[:, 1:])
+    np.testing.assert_array_equal(moving.limb_residual, still.limb_residual)
