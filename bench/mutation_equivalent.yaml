@@ -206,3 +206,8 @@ force_estimator.filters.xǁ_Gapǁrestart__mutmut_11:
   reason: >-
     RESET_GAP is 0.1 s, so the bound moves from 100 000 000 ns to 100 000 000.1 ns: no gap
     of whole nanoseconds (stamps are integers) lies between the two.
+force_estimator.analytical.xǁAnalyticalModelǁ__init____mutmut_12:
+  line: "self.side = np.array([p.side for p in description.layout], )"
+  reason: >-
+    The sides are the ints +1 and -1, and their only use multiplies a float array: an int
+    +1 or -1 times a float is the same float as 1.0 or -1.0 times it, bit for bit.
