@@ -58,6 +58,9 @@ def test_a_port_one_link_holds_is_refused_to_a_second_link(tmp_path):
         first.start()
         assert first_log.wait_for('opened'), first_log.lines
         assert first.state == CONNECTED
+        # its reader never keeps a program alive that exits without stop() (as
+        # test_driver_link.py shows in a process of its own)
+        assert first._thread.daemon
         second.start()
         assert second_log.wait_for('not available'), second_log.lines
         assert 'Could not exclusively lock port' in second.last_error
