@@ -7,7 +7,7 @@ grip_controller:
     band_tight: 1.45
     diagnostics_period: 1.0
     floor: 0.28
-    force_margin: 0.05
+    force_margin: 0.1
     frame_id: gripper_link
     gripper: taislab_4f_compliant
     max_input_age: 0.1

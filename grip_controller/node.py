@@ -33,7 +33,7 @@ PARAMETERS = {
     'band_stable': (1.25, 'Table 1: R below this is a loose grip (close 1 step)', (0.1, 5.0)),
     'band_tight': (1.45, 'Table 1: R above this is a tight grip (open 2 steps)', (0.1, 5.0)),
     'step': (0.005, 'goal PWM duty ratio of one step (885 units = 1)', (0.001, 0.1)),
-    'force_margin': (0.05, "the estimated grip force is held to the comfort bound's finger force / "
+    'force_margin': (0.10, "the estimated grip force is held to the comfort bound's finger force / "
                      "(1 + this): the estimate's error near the bound, so the true squeeze stays "
                      "within it (bench.grip)", (0.0, 0.5)),
     'floor': (0.28, "goal PWM duty of the fixed grasp: the grip starts and ends here and goes "

@@ -19,9 +19,10 @@ pads: the load a grasp carries by friction shows in T_i only once the pads slide
 
 - outside the cone (R < loose: the limb slides now) the grip closes at once to what the
   cone asks with the safety factor, command × safety_factor / R (the pads' normal force
-  grows in proportion to the command, the servos' torque limit), at least 2 steps, and no
-  further than the squeeze, grown in the same proportion, reaches the force limit; a
-  squeeze past it opens in the same proportion back to it (at least a step);
+  grows in proportion to the command, the servos' torque limit), at least 2 steps; no
+  closing (by the cone or by Table 1's steps) goes further than the squeeze, grown in the
+  same proportion, reaches the force limit, and a squeeze past it opens in the same
+  proportion back to it (at least a step);
 - it is given back (tight: open 2 steps) only when the fixed grasp itself would be tight,
   R × floor / command > tight: a ratio that rose because a slip stopped, with the load
   still there, does not open the grip.
@@ -64,7 +65,7 @@ class GripTable:
     stable: float = 1.25            # R from loose to this: loose grip, close 1 step
     tight: float = 1.45             # R above this: tight grip, open 2 steps
     step: float = 0.005             # goal PWM duty per step (≈ 4.4 of the XC430's 885 units)
-    force_margin: float = 0.05      # the grip force estimate's error near the bound (bench.grip)
+    force_margin: float = 0.10      # the grip force estimate's error near the bound (bench.grip)
 
     def __post_init__(self):
         if not 0 < self.mu <= 2:
@@ -156,19 +157,18 @@ class GripRegulator:
             # Outside the cone (R < loose) the limb slides now. The pads' normal force grows
             # with the grip command (the servos' torque limit), so the cone with its safety
             # factor asks for command × SF / R: close there at once, not two steps a sample.
-            # The squeeze grows in the same proportion: no further than to the finger-force
-            # bound (conservative: the person's part of the squeeze does not grow with it).
             with np.errstate(divide='ignore'):
-                wanted = self.command * min(t.safety_factor / r.min(), limit / grip)
+                wanted = self.command * t.safety_factor / r.min()
             change = np.maximum(change, wanted - self.command)
-        low = self.floor
-        if grip > limit:
-            # The grip force is past the bound (a pull wedging the forearm into the fingers
-            # adds to the squeeze the command asks): back, in the same proportion, to where the
-            # squeeze would be at the bound, at least a step, below the fixed grasp if that is
-            # what it takes: the bound is on the force, and the limb is let slide out.
-            low = 0.0
+        if grip > 0:
+            # The squeeze grows with the command in the same proportion: closing goes no
+            # further than to the force limit (conservative: the person's part of the squeeze
+            # does not grow with it). A grip force past the limit (a pull wedging the forearm
+            # into the fingers adds to the squeeze the command asks) goes back, in the same
+            # proportion, at least a step, below the fixed grasp if that is what it takes:
+            # the bound is on the force, and the limb is let slide out.
             change = np.minimum(change, self.command * (limit / grip - 1.0))
+        low = 0.0 if grip > limit else self.floor
         self.command = np.clip(self.command + change, low, c.max_grip_pwm)
         return self.command.copy()
 

@@ -20,7 +20,7 @@ from grip_controller.regulator import (
 TABLE = GripTable()
 COMFORT = ComfortBound(max_finger_force=10.0, max_grip_pwm=0.46)
 FLOOR = 0.28
-LIMIT = 10.0 / 1.05      # the estimated grip force held to: the bound less the 5 % margin
+LIMIT = 10.0 / 1.10      # the estimated grip force held to: the bound less the 10 % margin
 
 
 def test_table_1_bands_and_eq_1():
@@ -55,13 +55,19 @@ def test_the_finger_that_needs_most_moves_the_whole_grip():
 
 def test_closing_to_the_cone_stops_where_the_squeeze_would_reach_the_bound():
     """R = 0.5 asks for 0.30 x 1.2 / 0.5 = 0.72; a squeeze of 8 N grown in the same
-    proportion reaches the 10 N bound less the estimate's 5 % margin at 0.30 x 9.52 / 8 =
-    0.357: the grip goes there."""
+    proportion reaches the 10 N bound less the estimate's 10 % margin at 0.30 x 9.09 / 8 =
+    0.341: the grip goes there."""
     assert TABLE.force_limit(COMFORT) == pytest.approx(LIMIT)
     reg = regulator()
     reg.command[:] = 0.30
     u = reg.update(np.full(4, 2.0), np.full(4, 2.0), np.full(4, 8.0))
     np.testing.assert_allclose(u, 0.30 * LIMIT / 8.0)
+    reg = regulator()                  # a loose grip's one step, too, stops at the limit
+    reg.command[:] = 0.40
+    squeeze = LIMIT - 0.05
+    u = reg.update(np.full(4, 2.0), np.full(4, 0.9), np.full(4, squeeze))      # R = 1.11: loose
+    np.testing.assert_allclose(u, 0.40 * LIMIT / squeeze)
+    assert u[0] - 0.40 < TABLE.step
     reg = GripRegulator(4, GripTable(force_margin=0.0), COMFORT, FLOOR)     # no margin: to 10 N
     reg.command[:] = 0.30
     u = reg.update(np.full(4, 2.0), np.full(4, 2.0), np.full(4, 8.0))
@@ -94,7 +100,7 @@ def test_comfort_bound_caps_the_grip_and_the_limb_is_let_slide():
     assert np.max(commands) == pytest.approx(COMFORT.max_grip_pwm)
     np.testing.assert_allclose(commands[-1], COMFORT.max_grip_pwm)
     assert reg.at_bound.all() and reg.beyond_bound.all()
-    # 1.2 x 5 / 0.5 = 12 N needed of the pad, which at the bound has 2 x 9.52 / 5 = 3.8 N
+    # 1.2 x 5 / 0.5 = 12 N needed of the pad, which at the bound has 2 x 9.09 / 5 = 3.6 N
     reg = regulator()
     u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [LIMIT, 12.0, 11.0, 10.5])
     np.testing.assert_allclose(u, FLOOR)
