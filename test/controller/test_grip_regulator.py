@@ -1,5 +1,7 @@
 """The grip regulator: eq. 1 and Table 1 of the grip-control paper, the fixed grasp as the
 floor, the comfort bound as the ceiling."""
+import warnings
+
 import numpy as np
 import pytest
 
@@ -201,3 +203,20 @@ def test_a_loose_grip_at_the_squeeze_bound_holds_one_step_as_two():
         u = reg.update(np.full(4, 2.0), np.full(4, tangential), np.full(4, LIMIT))
         np.testing.assert_allclose(u, FLOOR)
         assert reg.actions.tolist() == [HOLD] * 4 and reg.at_bound.all()
+
+
+def test_eq_1_with_no_load_or_no_normal_force_is_quiet():
+    """No load (0 / 0 among them) is no numerical event: no RuntimeWarning per sample."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        r = ratio([0.0, 2.0, 0.0, 0.0], [0.0, 0.0, 1.0, -1.0], TABLE.mu)
+    assert r.tolist() == [np.inf, np.inf, 0.0, np.inf]
+
+
+def test_a_loaded_finger_with_no_squeeze_is_beyond_the_bound():
+    """A pad that does not squeeze has no normal force to scale up to the bound: any load
+    on it, however small (0.1 N asks 0.24 N at the safety factor), is beyond what it gives."""
+    reg = regulator()
+    squeeze = np.array([5.0, 5.0, 5.0, 0.0])
+    reg.update(np.full(4, 2.0), np.full(4, 0.1), squeeze)
+    assert reg.beyond_bound.tolist() == [False, False, False, True]
