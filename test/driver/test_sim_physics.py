@@ -276,3 +276,23 @@ def test_the_servo_dynamics_are_eq_5_its_inertia_and_back_emf_damping():
                                rtol=1e-9, atol=1e-15)
     np.testing.assert_array_equal(moving.finger_residual[:, 1:], still.finger_residual[:, 1:])
     np.testing.assert_array_equal(moving.limb_residual, still.limb_residual)
+
+
+def test_with_servo_dynamics_the_grasp_opens_at_the_servos_pace_not_at_once():
+    """The servo turns at most at about τmax / B_m (0.18 / 0.144 ≈ 1.2 rad/s): opening the
+    0.6 rad of a closed grasp takes about half a second, so the first sample after grip(False)
+    has moved the servo far less than halfway to where the grasp opens at once without
+    dynamics."""
+    moved = {}
+    for dynamics in (True, False):
+        realism = Realism(servo_dynamics=dynamics, friction=False, noise=False, quantisation=False,
+                          person_variation=False, skin_friction=False)
+        sim = GraspSimulator(FOUR, 'hold', seed=1, realism=realism)
+        for k in range(50):
+            sim.step(k / RATE)
+        closed = sim.state[0:12:3].copy()
+        sim.grip(False)
+        sim.step(50 / RATE)
+        moved[dynamics] = closed - sim.state[0:12:3]
+    assert (moved[False] > 0.3).all()                 # open at once: most of the 0.6 rad
+    assert (moved[True] > 0).all() and (moved[True] < 0.5 * moved[False]).all()
