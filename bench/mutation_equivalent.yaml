@@ -211,3 +211,17 @@ force_estimator.analytical.xǁAnalyticalModelǁ__init____mutmut_12:
   reason: >-
     The sides are the ints +1 and -1, and their only use multiplies a float array: an int
     +1 or -1 times a float is the same float as 1.0 or -1.0 times it, bit for bit.
+grip_controller.regulator.x_ratio__mutmut_9:
+  line: "normal = np.maximum(np.asarray(normal, ), 0.0)"
+  reason: >-
+    np.maximum against the float 0.0 returns floats for any numeric normal force, ints
+    included: the same array with or without dtype=float before it.
+grip_controller.regulator.xǁGripRegulatorǁ__init____mutmut_15:
+  line: "self.actions = np.zeros(n_fingers, dtype=None)"
+  reason: >-
+    Float zeros where int zeros were, only until the first update replaces the array by
+    Table 1's int actions; the one reader, the node's grip_state, takes int(a) of each.
+grip_controller.regulator.xǁGripRegulatorǁupdate__mutmut_85:
+  line: "at_most = np.where(squeeze > 0, np.asarray(normal, ) * limit / squeeze, 0.0)"
+  reason: >-
+    Multiplied by the float limit, a normal force of ints or floats gives the same floats.

@@ -206,10 +206,12 @@ def test_a_loose_grip_at_the_squeeze_bound_holds_one_step_as_two():
 
 
 def test_eq_1_with_no_load_or_no_normal_force_is_quiet():
-    """No load (0 / 0 among them) is no numerical event: no RuntimeWarning per sample."""
+    """No load (0 / 0 among them) is no numerical event: no RuntimeWarning per sample, in
+    eq. 1 nor in the regulator's step (a finger off the limb: no normal force, no squeeze)."""
     with warnings.catch_warnings():
         warnings.simplefilter('error')
         r = ratio([0.0, 2.0, 0.0, 0.0], [0.0, 0.0, 1.0, -1.0], TABLE.mu)
+        regulator().update(np.array([2.0, 2.0, 2.0, 0.0]), np.full(4, 0.5), np.array([5.0, 5.0, 5.0, 0.0]))
     assert r.tolist() == [np.inf, np.inf, 0.0, np.inf]
 
 
