@@ -157,8 +157,11 @@ class GripRegulator:
             # Outside the cone (R < loose) the limb slides now. The pads' normal force grows
             # with the grip command (the servos' torque limit), so the cone with its safety
             # factor asks for command × SF / R: close there at once, not two steps a sample.
-            with np.errstate(divide='ignore'):
-                wanted = self.command * t.safety_factor / r.min()
+            # (no normal force, R = 0: as far as the caps let; a grip opened to 0 comes back
+            # by the floor, as 0 grows by no proportion)
+            factor = t.safety_factor / r.min() if r.min() > 0 else np.inf
+            with np.errstate(invalid='ignore'):
+                wanted = np.where(self.command > 0, self.command * factor, 0.0)
             change = np.maximum(change, wanted - self.command)
         if grip > 0:
             # The squeeze grows with the command in the same proportion: closing goes no

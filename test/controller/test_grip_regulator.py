@@ -141,6 +141,31 @@ def test_the_grip_opens_when_the_estimated_squeeze_exceeds_the_bound_below_the_f
     np.testing.assert_allclose(u, FLOOR * LIMIT / 9.0)
 
 
+def test_a_grip_opened_to_zero_comes_back_by_the_fixed_grasp_with_no_normal_force():
+    """After a wedge opened the grip to 0, an estimate with no normal force (R = 0: no
+    grip) and the squeeze within the limit: the grip is the fixed grasp again, a number."""
+    reg = regulator()
+    reg.command[:] = 0.0
+    u = reg.update(np.zeros(4), np.full(4, 2.0), np.full(4, 3.0))
+    np.testing.assert_allclose(u, FLOOR)
+    u = reg.update(np.zeros(4), np.full(4, 2.0), np.full(4, 3.0))       # then closes, capped
+    np.testing.assert_allclose(u, min(FLOOR * LIMIT / 3.0, COMFORT.max_grip_pwm))
+    u = reg.update(np.zeros(4), np.full(4, 2.0), np.zeros(4))            # no squeeze: no cap
+    np.testing.assert_allclose(u, COMFORT.max_grip_pwm)
+
+
+def test_the_command_is_always_a_number_within_zero_and_the_bound():
+    """Estimates drawn with zeros, no load and wedges past the limit, in any order."""
+    rng = np.random.default_rng(5)
+    reg = regulator()
+    for _ in range(2000):
+        normal = rng.choice([0.0, 0.5, 3.0], 4)
+        tangential = rng.choice([0.0, 0.3, 4.0], 4)
+        squeeze = rng.choice([0.0, 5.0, 9.0, 30.0], 4)
+        u = reg.update(normal, tangential, squeeze)
+        assert np.isfinite(u).all() and (u >= 0).all() and (u <= COMFORT.max_grip_pwm).all()
+
+
 def test_offline_run_is_the_same_as_one_estimate_at_a_time():
     rng = np.random.default_rng(3)
     normal, tangential, squeeze = rng.uniform(0, 4, (3, 200, 4))
