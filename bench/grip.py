@@ -6,11 +6,14 @@
    limit (the driver's sim backend calibration), acting on the next sample. On `pull_free`
    (15-25 N out of the grasp) and on guidance profiles (push_x, cross, circle), with the
    fixed grasp (goal PWM 0.28) and regulated: the forearm's largest displacement in the
-   grasp (|x, z| of ground_truth/limb_pose), over the whole run, until the load exceeds
-   what the comfort bound holds (a grasp held at the bound slides) and before the regulated
-   grip first reaches the bound; the grip force (the least finger squeeze: what
-   every finger applies) and the largest finger squeeze against the comfort bound; the
-   largest command. Plot: bench/results/grip.png.
+   grasp (|x, z| of ground_truth/limb_pose), over the whole run, until the regulated grip
+   first reaches the comfort bound (the regulator can close no further) and until the load
+   exceeds what the bound holds (a grasp held at the bound slides); whether the fixed grasp
+   slides in each window (where it does not, there is nothing to halve); the grip force
+   (the least finger squeeze: what every finger applies, true and as estimated) against
+   the comfort bound, the samples above it and whether they follow a re-seat of the
+   forearm by the simulator; the estimate's error near the bound (the regulator's
+   force_margin); the largest command. Plots: bench/results/grip.png, grip_pull_free_2.png.
 2. Reaction time over topics: force_estimator and grip_controller nodes in their own
    processes; this process plays a simulated step in load (a 15 N pull, at once) as
    joint_states at 100 Hz in real time and receives grip_cmd. Reaction = the first grip
@@ -55,24 +58,61 @@ def closed_loop(profile: str, seed: int, regulate: bool, duration=DURATION, wren
     regulator = GripRegulator(GRIPPER.n_fingers, GripTable(), comfort, FLOOR)
     regulator.command[:] = fixed_at
     sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.command)
-    out = dict(displacement=[], command=[], squeeze=[], slipping=[])
+    out = dict(displacement=[], command=[], squeeze=[], estimated=[], slipping=[], reseated=[], at_bound=[],
+               slid=[])
     freed = None
+    anchors, slid = None, np.zeros((GRIPPER.n_fingers, 2))
+    limit = regulator.table.force_limit(comfort)
     for k in range(int(duration * RATE)):
         t = k / RATE
+        person = sim.profile.sample(np.array(t)) if wrench is None else np.asarray(wrench(t), float)
         try:
-            s = sim.step(t, human_wrench=None if wrench is None else wrench(t))
+            s = sim.step(t, human_wrench=None if wrench is None else person)
         except SimulationError:
             freed = t
             break
         out['displacement'].append(s.limb_displacement)
         out['squeeze'].append(sim.last_evaluation.pad_force.sum(-1))
         out['slipping'].append(s.slipping)
+        out['reseated'].append(reseated(sim, s, person))
+        # How far each pad slid on the skin: its skin anchor's moves while it slides (a
+        # re-seat's jump is not a slide)
+        if anchors is not None and sim.pad_anchors is not None and not out['reseated'][-1]:
+            slid += np.where(s.pads_sliding, np.linalg.norm(sim.pad_anchors - anchors, axis=-1), 0.0)
+        anchors = None if sim.pad_anchors is None else sim.pad_anchors.copy()
+        out['slid'].append(slid.max())
+        estimate = contacts.step(s.joints)
+        out['estimated'].append(estimate[2])
         if regulate:
-            sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.update(*contacts.step(s.joints)))
+            sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.update(*estimate))
         out['command'].append(regulator.command.copy())
+        # The regulator can close no further: at the goal PWM bound or its grip force limit.
+        out['at_bound'].append(regulate and (regulator.command.max() >= comfort.max_grip_pwm - 1e-12
+                                             or estimate[2].min() >= limit))
     result = {key: np.array(value) for key, value in out.items()}
     result['freed'] = freed
     return result
+
+
+def reseated(sim, sample, person) -> bool:
+    """The simulator found no equilibrium even for the last wrench it held and fell back to
+    no wrench at all: the forearm springs back into the grasp from wherever the pull had
+    taken it (the next sample applies the whole pull to it again)."""
+    pull = np.linalg.norm(person[:2])
+    return bool(sim.slipping and pull > 5.0 and np.linalg.norm(sample.true_wrench[:2]) < 0.1 * pull)
+
+
+def over_bound(run, bound, after=5):
+    """(samples with the true grip force past the bound, of them in a stretch that starts
+    within `after` samples of a re-seat, the smallest command on them)."""
+    over = run['squeeze'].min(1) > bound
+    if not over.any():
+        return 0, 0, np.nan
+    starts = np.flatnonzero(over & ~np.r_[False, over[:-1]])
+    ends = np.flatnonzero(over & ~np.r_[over[1:], False]) + 1
+    seats = np.flatnonzero(run['reseated'])
+    following = sum(e - b for b, e in zip(starts, ends) if ((seats <= b) & (seats >= b - after)).any())
+    return int(over.sum()), int(following), float(run['command'].max(1)[over].min())
 
 
 def compare(profile, seed):
@@ -87,30 +127,39 @@ def compare(profile, seed):
     bound = GRIPPER.comfort
     fixed, regulated = closed_loop(profile, seed, False), closed_loop(profile, seed, True)
     at_bound = closed_loop(profile, seed, False, fixed_at=bound.max_grip_pwm)
-    reached = np.flatnonzero(regulated['command'].max(1) >= bound.max_grip_pwm - 1e-12)
+    acted = np.flatnonzero((regulated['command'] != FLOOR).any(1))
+    reached = np.flatnonzero(regulated['at_bound'])
     until = reached[0] if len(reached) else len(regulated['command'])
     slides = np.flatnonzero(at_bound['slipping'])
     holdable = min(slides[0] if len(slides) else len(at_bound['slipping']), len(fixed['slipping']),
                    len(regulated['slipping']))
     size = lambda run, n=None: np.linalg.norm(run['displacement'][:n, :2], axis=1).max() * 1e3  # noqa: E731
     grip = lambda run: run['squeeze'].min(1)  # noqa: E731
+    over_fixed, seated_fixed, _ = over_bound(fixed, bound.max_finger_force)
+    over_regulated, seated_regulated, command_over = over_bound(regulated, bound.max_finger_force)
     row = dict(
         profile=profile, seed=seed, peak=Profile(profile, DURATION, seed).sample(
             np.arange(0, DURATION, 1 / RATE))[:, :2].__abs__().max(0),
         fixed=size(fixed), regulated=size(regulated), until=until / RATE,
+        acts=acted[0] / RATE if len(acted) else None,
         fixed_until=size(fixed, until), regulated_until=size(regulated, until),
         holdable=holdable / RATE, fixed_holdable=size(fixed, holdable), regulated_holdable=size(regulated, holdable),
         fixed_slides=int(fixed['slipping'][:holdable].sum()),
+        fixed_slides_until=int(fixed['slipping'][:until].sum()),
         grip_fixed=grip(fixed).max(), grip_regulated=grip(regulated).max(),
-        over_fixed=int((grip(fixed) > bound.max_finger_force).sum()),
-        over_regulated=int((grip(regulated) > bound.max_finger_force).sum()),
+        over_fixed=over_fixed, over_regulated=over_regulated, seated_fixed=seated_fixed,
+        seated_regulated=seated_regulated, command_over=command_over,
+        reseats_fixed=int(fixed['reseated'].sum()), reseats_regulated=int(regulated['reseated'].sum()),
         finger_regulated=regulated['squeeze'].max(), command=regulated['command'].max(),
         slip_fixed=int(fixed['slipping'].sum()), slip_regulated=int(regulated['slipping'].sum()),
+        slid_fixed=fixed['slid'][-1] * 1e3, slid_regulated=regulated['slid'][-1] * 1e3,
+        slid_fixed_until=fixed['slid'][:until][-1] * 1e3 if until else 0.0,
+        slid_regulated_until=regulated['slid'][:until][-1] * 1e3 if until else 0.0,
         freed_fixed=fixed['freed'], freed_regulated=regulated['freed'])
-    return row, fixed, regulated
+    return row, fixed, regulated, at_bound
 
 
-def plot(fixed, regulated, path):
+def plot(fixed, regulated, path, title):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -122,12 +171,14 @@ def plot(fixed, regulated, path):
         axes[2].plot(t, run['squeeze'].min(1), style, label=label)
     axes[1].axhline(GRIPPER.comfort.max_grip_pwm, color='k', lw=0.8, label='comfort bound')
     axes[2].axhline(GRIPPER.comfort.max_finger_force, color='k', lw=0.8, label='comfort bound')
+    axes[2].plot(np.arange(len(regulated['estimated'])) / RATE, regulated['estimated'].min(1), ':', lw=0.8,
+                 label='grip controller, as estimated')
     axes[0].set_ylabel('forearm displacement [mm]')
     axes[1].set_ylabel('goal PWM [duty]')
     axes[2].set_ylabel('grip force [N]\n(least finger squeeze)')
     axes[2].set_xlabel('time [s]')
     axes[0].set_yscale('log')
-    axes[0].set_title('pull_free, seed 6: the person pulls 16 N out of the grasp')
+    axes[0].set_title(title, fontsize=9)
     for ax in axes:
         ax.legend(loc='upper left', fontsize=8)
         ax.grid(alpha=0.3)
@@ -238,67 +289,133 @@ def freed(value) -> str:
     return '' if value is None else f' (free at {value:.2f} s)'
 
 
+WINDOWS = (
+    # name, window length key, fixed / regulated displacement keys, the fixed grasp's sliding samples in it
+    ('until the comfort bound is reached', 'until', 'fixed_until', 'regulated_until', 'fixed_slides_until'),
+    ('until the load exceeds what the bound holds', 'holdable', 'fixed_holdable', 'regulated_holdable',
+     'fixed_slides'),
+)
+
+
+def ratio_cell(r, fixed_key, regulated_key, slides_key) -> str:
+    if r[slides_key] == 0:
+        return 'fixed holds: nothing to halve'
+    return f"{r[regulated_key] / max(r[fixed_key], 1e-12):.2f}"
+
+
 def must_hold(rows) -> list[str]:
     """The must-hold per window, over the runs where the fixed grasp slides in it."""
     out = []
-    for name, fixed_key, regulated_key, slides in (
-            ('until the load exceeds what the bound holds', 'fixed_holdable', 'regulated_holdable', 'fixed_slides'),
-            ('until the regulated grip first reaches the bound', 'fixed_until', 'regulated_until', None)):
-        applies = [r for r in rows if (r[slides] > 0 if slides else r['slip_fixed'] > 0)]
+    for name, _, fixed_key, regulated_key, slides_key in WINDOWS:
+        applies = [r for r in rows if r[slides_key] > 0]
         held = [r for r in applies if r[regulated_key] <= 0.5 * r[fixed_key]]
-        ratios = ', '.join(f"{r['profile']} {r['seed']}: {r[regulated_key] / r[fixed_key]:.2f}" for r in applies)
-        out.append(f'- {name}: at most half on {len(held)} of the {len(applies)} runs where the fixed '
-                   f'grasp slides ({ratios}).')
+        failed = [r for r in applies if r not in held]
+        spare = [r for r in rows if r[slides_key] == 0]
+        out.append(f'- {name}: at most half on {len(held)} of the {len(applies)} runs where the fixed grasp '
+                   f'slides in the window ({", ".join(run_ratio(r, fixed_key, regulated_key) for r in held)}); '
+                   f'not on {", ".join(run_ratio(r, fixed_key, regulated_key) for r in failed) or "none"}. '
+                   f'The fixed grasp does not slide in it on the other {len(spare)}: nothing to halve.')
     return out
+
+
+def run_ratio(r, fixed_key, regulated_key) -> str:
+    return f"{r['profile']} {r['seed']}: {r[regulated_key] / max(r[fixed_key], 1e-12):.2f}"
+
+
+def estimate_error(runs, low=9.0, high=11.0):
+    """The grip force estimate against the simulator's truth (least finger squeeze of each),
+    over every closed-loop sample with the estimate within [low, high] N (near the bound):
+    (samples, median, p99 and largest true / estimate)."""
+    true = np.concatenate([run['squeeze'].min(1) for run in runs])
+    estimated = np.concatenate([run['estimated'].min(1) for run in runs])
+    near = (estimated >= low) & (estimated <= high)
+    q = true[near] / estimated[near]
+    return int(near.sum()), float(np.median(q)), float(np.percentile(q, 99)), float(q.max())
 
 
 def main():
     rows, runs = [], {}
     for profile, seed in RUNS:
-        row, fixed, regulated = compare(profile, seed)
+        row, fixed, regulated, at_bound = compare(profile, seed)
         rows.append(row)
-        runs[(profile, seed)] = (fixed, regulated)
-        print(row, flush=True)
-    plot(*runs[('pull_free', 6)], RESULTS / 'grip.png')
+        runs[(profile, seed)] = (fixed, regulated, at_bound)
+        print({k: v for k, v in row.items() if k != 'peak'}, flush=True)
+    plot(*runs[('pull_free', 6)][:2], RESULTS / 'grip.png', 'pull_free, seed 6: the person pulls 16 N out of the grasp')
+    plot(*runs[('pull_free', 2)][:2], RESULTS / 'grip_pull_free_2.png',
+         'pull_free, seed 2: 22 N out of the grasp, beyond the bound; the forearm re-seated by the simulator')
+    error = estimate_error([run for trio in runs.values() for run in trio])
     joints, step = step_samples()
     samples = samples_to_adjust(joints, step)
     latency, legs = reaction_over_topics(joints, step)
     bound = GRIPPER.comfort
+    limit = GripTable().force_limit(bound)
     load = os.getloadavg()
     lines = [
         'Closed loop in the simulator (full realism, 12 s at 100 Hz, the nodes\' cores one sample',
         'at a time; the grip acts on the next sample). Displacement: the forearm\'s largest |x, z|',
-        'in the grasp (ground_truth/limb_pose) [mm]. Two windows: "holdable", until the load exceeds',
-        'what the comfort bound holds (the first sliding sample of a grasp held at the bound',
-        'throughout: simulator truth, the same for any controller); "until bound", before the',
-        f'regulated grip first reaches the bound (goal PWM {bound.max_grip_pwm}; the whole run if it never',
-        'does: a controller that closes later looks better on it). Grip force: the least finger',
-        f'squeeze (true) [N], bound {bound.max_finger_force} N, and the samples above it; finger: the',
-        'largest single finger squeeze (the person pushing into a finger adds to it). "free at":',
-        'the forearm left the grasp (no equilibrium even without the person\'s wrench).', '',
-        '| profile | seed | peak |Fx|, |Fz| [N] | displacement fixed / regulated | holdable [s] '
-        '| fixed / regulated, holdable | ratio | fixed slides in it | until bound [s] | fixed / regulated until bound '
-        '| ratio | grip force fixed / regulated (samples > bound) | finger max | command max '
-        '| slipping samples fixed / regulated |',
-        '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|',
+        'in the grasp (ground_truth/limb_pose: its pose against the rest grasp at the start) [mm].',
+        '',
+        'Windows. "Until the bound": until the regulated grip first reaches the comfort bound, the',
+        'first sample at which the regulator can close no further (its command at the goal PWM bound',
+        f'{bound.max_grip_pwm}, or its estimated grip force at the force limit {limit:.2f} N); the whole run',
+        'if it never does. "Holdable": until the load exceeds what the bound holds, the first',
+        'sliding sample of a grasp held at the goal PWM bound throughout (simulator truth, the same',
+        'for any controller). In each window the must-hold asks for something only where the fixed',
+        'grasp slides in it: where it does not, its displacement is the fingers\' and the soft',
+        'tissue\'s give under the load, which no grip halves ("fixed holds: nothing to halve").',
+        '"Regulator acts": its first command off the fixed grasp; until then the two runs are the',
+        'same, sample for sample (one simulator, one seed), and the grip acts from the next sample.',
+        '',
+        f'Grip force: the least finger squeeze (true) [N], bound {bound.max_finger_force} N; the samples',
+        'above it, and of them those in a stretch that starts within 5 samples of a re-seat: the',
+        'simulator found no equilibrium for the pull and fell back to no wrench at all, so the',
+        'forearm sprang back into the grasp from where the pull had taken it and the next sample',
+        'applied the whole pull to it, wedged in fingers closed around where it had been. "Command',
+        'on them": the smallest regulated command on the samples above the bound. "free at": the',
+        'forearm left the grasp (no equilibrium even without the person\'s wrench). "Slid on the',
+        'skin": how far the pad that slid most moved over the skin (its skin anchor\'s moves, a',
+        're-seat\'s jump left out), beside the displacement, which also holds the grasp\'s give.', '',
+        '| profile | seed | peak |Fx|, |Fz| [N] | displacement fixed / regulated | regulator acts [s] '
+        '| until bound [s] '
+        '| fixed slides in it | fixed / regulated | ratio | holdable [s] | fixed slides in it '
+        '| fixed / regulated | ratio | grip force max fixed / regulated | samples > bound fixed / regulated '
+        '(after a re-seat) | command on them | re-seats fixed / regulated | command max '
+        '| slipping samples fixed / regulated | slid on the skin fixed / regulated, until bound / whole run [mm] |',
+        '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|',
     ]
     for r in rows:
         lines.append(
             f"| {r['profile']} | {r['seed']} | {r['peak'][0]:.1f}, {r['peak'][1]:.1f} | "
             f"{r['fixed']:.2f}{freed(r['freed_fixed'])} / {r['regulated']:.2f}{freed(r['freed_regulated'])} | "
-            f"{r['holdable']:.2f} | {r['fixed_holdable']:.2f} / {r['regulated_holdable']:.2f} | "
-            f"{r['regulated_holdable'] / max(r['fixed_holdable'], 1e-12):.2f} | {r['fixed_slides']} | "
-            f"{r['until']:.2f} | {r['fixed_until']:.2f} / {r['regulated_until']:.2f} | "
-            f"{r['regulated_until'] / max(r['fixed_until'], 1e-12):.2f} | "
-            f"{r['grip_fixed']:.2f} ({r['over_fixed']}) / {r['grip_regulated']:.2f} ({r['over_regulated']}) | "
-            f"{r['finger_regulated']:.2f} | {r['command']:.3f} | {r['slip_fixed']} / {r['slip_regulated']} |")
-    finite = legs[np.isfinite(legs).all(axis=1)]
+            + ('never' if r['acts'] is None else f"{r['acts']:.2f}") + ' | ' +
+            f"{r['until']:.2f} | {r['fixed_slides_until']} | {r['fixed_until']:.2f} / {r['regulated_until']:.2f} | "
+            f"{ratio_cell(r, 'fixed_until', 'regulated_until', 'fixed_slides_until')} | "
+            f"{r['holdable']:.2f} | {r['fixed_slides']} | {r['fixed_holdable']:.2f} / {r['regulated_holdable']:.2f} | "
+            f"{ratio_cell(r, 'fixed_holdable', 'regulated_holdable', 'fixed_slides')} | "
+            f"{r['grip_fixed']:.2f} / {r['grip_regulated']:.2f} | "
+            f"{r['over_fixed']} ({r['seated_fixed']}) / {r['over_regulated']} ({r['seated_regulated']}) | "
+            + ('' if np.isnan(r['command_over']) else f"{r['command_over']:.3f}") +
+            f" | {r['reseats_fixed']} / {r['reseats_regulated']} | {r['command']:.3f} | "
+            f"{r['slip_fixed']} / {r['slip_regulated']} | "
+            f"{r['slid_fixed_until']:.2f} / {r['slid_regulated_until']:.2f}, "
+            f"{r['slid_fixed']:.2f} / {r['slid_regulated']:.2f} |")
+    over = sum(r['over_regulated'] for r in rows)
+    seated = sum(r['seated_regulated'] for r in rows)
     lines += [
         '', 'With regulation the largest displacement at most half of the fixed grasp\'s:', '',
         *must_hold(rows),
-        f'- the command never exceeds the bound: largest {max(r["command"] for r in rows):.3f} '
+        '', 'The grip force never above the bound:', '',
+        f'- the command never exceeds the goal PWM bound: largest {max(r["command"] for r in rows):.3f} '
         f'(bound {bound.max_grip_pwm}).',
-        '', 'Plot (pull_free, seed 6): `bench/results/grip.png`.', '',
+        f'- the regulated grip force exceeds {bound.max_finger_force} N on {over} samples in all, on '
+        f'{sum(r["over_regulated"] > 0 for r in rows)} of the {len(rows)} runs; {seated} of them in a '
+        f'stretch that starts within 5 samples of a re-seat (the fixed grasp: '
+        f'{sum(r["over_fixed"] for r in rows)}, {sum(r["seated_fixed"] for r in rows)}).',
+        f'- the estimate near the bound: over the {error[0]} closed-loop samples (fixed, regulated and '
+        f'held at the bound, every run) with the estimated grip force within 9-11 N, true / estimated '
+        f'median {error[1]:.2f}, p99 {error[2]:.2f}, largest {error[3]:.2f}: a force_margin of '
+        f'{max(error[3] - 1, 0):.3f} covers it (the regulator\'s is {GripTable().force_margin}).',
+        '', 'Plots: `bench/results/grip.png` (pull_free, seed 6), `bench/results/grip_pull_free_2.png`.', '',
         '## Reaction time: a step in load to the first grip adjustment',
         '',
         'A 15 N pull appears between two samples of a held grasp (simulated, full realism). The',
@@ -310,6 +427,9 @@ def main():
         f'p90 {np.percentile(latency, 90) * 1e3:.1f} ms, max {latency.max() * 1e3:.1f} ms; '
         f'{int((latency > 0.070).sum())} of {len(latency)} above 70 ms.',
         'All: ' + ', '.join(f'{v * 1e3:.1f}' for v in latency) + ' ms.',
+    ]
+    finite = legs[np.isfinite(legs).all(axis=1)]
+    lines += [
         'Where the time goes (median / max): joint_states published -> its contact_forces received '
         f'here {np.median(finite[:, 0]) * 1e3:.1f} / {finite[:, 0].max() * 1e3:.1f} ms (the estimator '
         f'and one DDS hop); contact_forces -> grip_cmd received {np.median(finite[:, 1]) * 1e3:.1f} / '
