@@ -18,6 +18,7 @@ import threading
 import time
 
 from msg_conventions.stamps import stamp_to_ns
+from msg_conventions.wire import stamp_of
 
 PUBLISH_EVENTS = {'joint_states': 'js_pub', 'interaction_wrench': 'w_pub', 'twist_cmd': 't_pub'}
 CALLBACK_EVENTS = {'joint_states': 'est_cb', 'interaction_wrench': 'ctl_cb'}
@@ -27,6 +28,8 @@ _reading = threading.local()
 
 
 def _stamp(msg) -> int | None:
+    if isinstance(msg, bytes):          # the per-sample topics travel serialised
+        return stamp_of(msg)
     header = getattr(msg, 'header', None)
     return None if header is None else stamp_to_ns(header.stamp)
 

@@ -5,6 +5,7 @@ Thin wrapper around the ROS-free law (law.py) and safety supervisor (safety.py):
 tick that finds staleness, clock steps and extra publishers and ramps the stops, and
 /diagnostics. Starts disabled, and is silent while disabled or latched.
 """
+import math
 import sys
 import time
 
@@ -23,10 +24,9 @@ from msg_conventions.ros import (
     contract_qos,
     declare_parameters,
     declare_with_descriptor,
-    ns_to_stamp,
     run_node,
-    stamp_to_ns,
 )
+from msg_conventions.wire import VectorsWriter, WireError, decode_vectors
 
 from .law import AXES, AXIS_RANGES, RANGES, ComplianceLaw, ComplianceParams, ParameterError, axis_range
 from .safety import (
@@ -76,16 +76,6 @@ def tunable_parameters(params: ComplianceParams, limits: SafetyLimits):
         yield name, float(getattr(limits, name)), _range_descriptor(name, rng)
 
 
-def twist_msg(stamp, frame_id: str, twist) -> TwistStamped:
-    """A TwistStamped from a 6-vector [vx, vy, vz, wx, wy, wz]."""
-    msg = TwistStamped()
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    t = msg.twist
-    (t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z) = map(float, twist)
-    return msg
-
-
 def twist_vector(msg: TwistStamped) -> np.ndarray:
     """The 6-vector [vx, vy, vz, wx, wy, wz] of a TwistStamped."""
     t = msg.twist
@@ -109,9 +99,11 @@ class ComplianceControllerNode(Node):
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
+        # twist_cmd and interaction_wrench as bytes (msg_conventions.wire)
+        self.twist_wire = VectorsWriter(self.frame_id, 6)
         self.publisher = self.create_publisher(TwistStamped, names.TWIST_CMD, contract_qos())
         self.subscription = self.create_subscription(
-            WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, contract_qos())
+            WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, contract_qos(), raw=True)
         # Resolved once here: in gripper_pipeline the subscription's handle gives way to a direct call.
         self.watched_topics = (self.subscription.topic_name, self.publisher.topic_name)
         self.create_service(SetBool, '~/enable', self.on_enable)
@@ -182,11 +174,17 @@ class ComplianceControllerNode(Node):
         self.get_logger().info(f'parameters changed: {changes}')
 
     # Events -------------------------------------------------------------------------------
-    def on_wrench(self, msg: WrenchStamped, info=None):
+    def on_wrench(self, data: bytes, info=None):
         self.received += 1
-        f, t = msg.wrench.force, msg.wrench.torque
+        try:
+            msg = decode_vectors(data, 6, 'WrenchStamped')
+            stamp_ns, frame_id, values = msg.stamp_ns, msg.frame_id, msg.values
+        except WireError as exc:
+            # judged as a wrench with no finite component: rejected, and a stop if running
+            self.health.log_first('undecodable_wrench', f'an interaction_wrench that cannot be read: {exc}')
+            stamp_ns, frame_id, values = 0, self.supervisor.wrench_frame, (math.nan,) * 6
         command = self.supervisor.on_wrench(
-            (f.x, f.y, f.z), (t.x, t.y, t.z), msg.header.frame_id, stamp_to_ns(msg.header.stamp),
+            values[:3], values[3:], frame_id, stamp_ns,
             publisher_id(info), self.get_clock().now().nanoseconds, time.monotonic())
         self.emit(command)
 
@@ -208,9 +206,8 @@ class ComplianceControllerNode(Node):
     def emit(self, command):
         """Publish a command, log what the supervisor found, report a change of state at once."""
         if command is not None:
-            stamp = (self.get_clock().now().to_msg() if command.stamp_ns is None
-                     else ns_to_stamp(command.stamp_ns))
-            self.publisher.publish(twist_msg(stamp, self.frame_id, command.twist))
+            stamp_ns = self.get_clock().now().nanoseconds if command.stamp_ns is None else command.stamp_ns
+            self.publisher.publish(self.twist_wire.encode(stamp_ns, command.twist))
             self.published += 1
         sv = self.supervisor
         for cause, detail in sv.events:

@@ -22,12 +22,12 @@ from msg_conventions.ros import (
     RateMeter,
     contract_qos,
     declare_parameters,
+    ns_to_stamp,
     pose_msg,
     run_node,
     sensor_qos_overrides,
-    stamp_to_ns,
-    wrench_msg,
 )
+from msg_conventions.wire import JointStateData, JointStateWriter, VectorsWriter, WireError, decode_joint_state
 
 from .analytical import AnalyticalModel
 from .contact import ContactForces
@@ -79,13 +79,16 @@ class ForceEstimatorNode(Node):
 
         self.publisher = self.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, contract_qos())
         self.intent_publisher = self.create_publisher(Vector3Stamped, names.INTENT, contract_qos())
+        # the per-sample topics in and out as bytes (msg_conventions.wire)
+        self.wrench_wire = VectorsWriter(self.frame_id, 6)
+        self.intent_wire = VectorsWriter(self.frame_id, 3)
         self.intent_threshold = float(param('intent_threshold'))
         self.contacts = None
         if self.description.finger_type == 'compliant':
             # The analytical pad forces, whatever the wrench method (grip control reads them).
             self.contacts = ContactForces(AnalyticalModel(self.description), param('tare_window'),
                                           contact_filter)
-            self.contact_names = list(names.contact_force_names(self.description.n_fingers))
+            self.contact_wire = JointStateWriter(self.frame_id, names.contact_force_names(self.description.n_fingers))
             self.contact_publisher = self.create_publisher(JointState, names.CONTACT_FORCES, contract_qos())
             self.limb_pose = LimbPose(self.contacts.model, param('tare_window'))
             self.limb_pose_publisher = self.create_publisher(PoseStamped, names.LIMB_POSE, contract_qos())
@@ -94,11 +97,11 @@ class ForceEstimatorNode(Node):
             self.pairer = StampPairer((names.JOINT_STATES, names.ACTUATOR_CURRENT, names.ACTUATOR_PWM))
             for topic in self.pairer.streams:
                 self.create_subscription(JointState, topic, partial(self.on_part, topic), contract_qos(),
-                                         qos_overriding_options=sensor_qos_overrides())
+                                         qos_overriding_options=sensor_qos_overrides(), raw=True)
         else:
             self.pairer = None
             self.create_subscription(JointState, names.JOINT_STATES, self.on_joint_state, contract_qos(),
-                                     qos_overriding_options=sensor_qos_overrides())
+                                     qos_overriding_options=sensor_qos_overrides(), raw=True)
         self.create_service(Trigger, '~/tare', self.on_tare)
         self.health = Health(self, 'estimation', param('diagnostics_period'), self.report)
 
@@ -113,29 +116,45 @@ class ForceEstimatorNode(Node):
             f'frame {self.frame_id}; '
             f'description {self.description.source}')
 
-    def on_part(self, topic: str, msg: JointState):
+    def decoded(self, data: bytes) -> JointStateData | None:
+        try:
+            return decode_joint_state(data)
+        except WireError as exc:
+            self.received += 1
+            self.drop('undecodable', str(exc))
+            return None
+
+    def on_part(self, topic: str, data: bytes):
+        msg = self.decoded(data)
+        if msg is None:
+            return
         evicted = self.pairer.evicted
-        parts = self.pairer.add(topic, stamp_to_ns(msg.header.stamp), msg)
+        parts = self.pairer.add(topic, msg.stamp_ns, msg)
         if self.pairer.evicted > evicted:
             self.drop('unpaired', 'a joint_states or actuator message found no partner with '
                       'its stamp', self.pairer.evicted - evicted)
         if parts is not None:
-            self.on_joint_state(*parts)
+            self.on_sample(*parts)
 
-    def on_joint_state(self, msg: JointState, current: JointState = None, pwm: JointState = None):
+    def on_joint_state(self, data: bytes):
+        msg = self.decoded(data)
+        if msg is not None:
+            self.on_sample(msg)
+
+    def on_sample(self, msg: JointStateData, current: JointStateData = None, pwm: JointStateData = None):
         self.received += 1
         self._last_sample_time = time.monotonic()
+        stamp_ns = msg.stamp_ns
         try:
             sample = self.layout.positions(msg.name, msg.position)
             self._grasping = self.estimator.grasping(sample)
-            if self.frozen.update(msg.position, stamp_to_ns(msg.header.stamp) * 1e-9) and self._grasping:
+            if self.frozen.update(msg.position, stamp_ns * 1e-9) and self._grasping:
                 self.drop('frozen_joints', f'joint values bit-identical for {self.frozen.held_for:.2f} s '
                           'in a grasp: a stuck sensor; nothing estimated from it')
                 return
             actuators = () if current is None else (
                 self.actuator_layout.actuator_values(current.name, current.effort),
                 self.actuator_layout.actuator_values(pwm.name, pwm.effort))
-            stamp_ns = stamp_to_ns(msg.header.stamp)
             fx, fz, tz = self.estimator.estimate_one(sample, *actuators, stamp_ns=stamp_ns)
         except JointError as exc:
             self.drop('missing_joint', str(exc))
@@ -143,23 +162,20 @@ class ForceEstimatorNode(Node):
         except SampleRejected as exc:
             self.drop(exc.cause, str(exc))
             return
-        self.publisher.publish(wrench_msg(msg.header.stamp, self.frame_id, fx, fz, tz))
+        self.publisher.publish(self.wrench_wire.encode(stamp_ns, (fx, 0.0, fz, 0.0, 0.0, tz)))
         self.published += 1
-        intent = Vector3Stamped()
-        intent.header.stamp, intent.header.frame_id = msg.header.stamp, self.frame_id
-        intent.vector.x, intent.vector.z = map(float, intent_vector((fx, fz, tz), self.intent_threshold))
-        self.intent_publisher.publish(intent)
+        intent_x, intent_z = intent_vector((fx, fz, tz), self.intent_threshold)
+        self.intent_publisher.publish(self.intent_wire.encode(stamp_ns, (intent_x, 0.0, intent_z)))
         if self.contacts is not None:
-            contact = JointState(name=self.contact_names, effort=contact_effort(*self.contacts.step(sample, stamp_ns)))
-            contact.header.stamp, contact.header.frame_id = msg.header.stamp, self.frame_id
-            self.contact_publisher.publish(contact)
+            self.contact_publisher.publish(
+                self.contact_wire.encode(stamp_ns, effort=contact_effort(*self.contacts.step(sample, stamp_ns))))
             # A pose is a sample's own fit less the grasp's reference: past the reference, it
             # is fitted only for a subscriber (a quarter of a millisecond a sample otherwise
             # spent for nobody); the numbers are the same either way.
             if self.limb_pose.learning or self.limb_pose_publisher.get_subscription_count():
                 pose = self.limb_pose.step(sample)
                 if np.isfinite(pose).all():      # every finger holds the forearm
-                    self.limb_pose_publisher.publish(pose_msg(msg.header.stamp, self.frame_id, *pose))
+                    self.limb_pose_publisher.publish(pose_msg(ns_to_stamp(stamp_ns), self.frame_id, *pose))
 
     def drop(self, cause: str, detail: str, count: int = 1):
         self.estimator.reject(cause, count)

@@ -63,8 +63,8 @@ from msg_conventions.ros import (
     pose_msg,
     run_node,
     sensor_qos_overrides,
-    wrench_msg,
 )
+from msg_conventions.wire import JointStateWriter, VectorsWriter
 
 from .backend import ERROR, WARN, BackendError, GraspCommand, Sample
 from .grip_command import GripCommandRefused, GripGate
@@ -169,6 +169,10 @@ class GripperDriverNode(LifecycleNode):
         self.n_fingers = self.description.n_fingers
         self.joint_names = list(names.joint_names(self.n_fingers))
         self.actuator_names = list(names.actuator_joint_names(self.n_fingers))
+        # the per-sample topics go out as bytes (msg_conventions.wire)
+        self.joint_state_wire = JointStateWriter(self.frame_id, self.joint_names)
+        self.actuator_wire = JointStateWriter(self.frame_id, self.actuator_names)
+        self.wrench_wire = VectorsWriter(self.frame_id, 6)
         self.velocity = self.new_velocity_filter()
         self.complete = JointCompleter(self.description)
         if self.backend_name == 'serial' and not self.param('port'):
@@ -276,20 +280,16 @@ class GripperDriverNode(LifecycleNode):
                                   f'{self.frozen.held_for:.1f} s while streaming (reported as ERROR)')
         t = sample.device_time if sample.device_time is not None else sample.stamp_ns * 1e-9
         velocity = self.velocity.update(t, joints)
-        stamp = ns_to_stamp(sample.stamp_ns)
-        msg = JointState(name=self.joint_names, position=joints.reshape(-1).tolist(),
-                         velocity=[] if velocity is None else velocity.reshape(-1).tolist())
-        msg.header.stamp, msg.header.frame_id = stamp, self.frame_id
-        self.joint_states.publish(msg)
+        stamp_ns = sample.stamp_ns
+        self.joint_states.publish(self.joint_state_wire.encode(stamp_ns, joints, () if velocity is None else velocity))
         for publisher, values in ((self.actuator_current, sample.current), (self.actuator_pwm, sample.pwm)):
             if values is not None:
-                actuator = JointState(name=self.actuator_names, effort=np.asarray(values, float).tolist())
-                actuator.header.stamp, actuator.header.frame_id = stamp, self.frame_id
-                publisher.publish(actuator)
+                publisher.publish(self.actuator_wire.encode(stamp_ns, effort=values))
         if self.ground_truth is not None and sample.true_wrench is not None:
-            self.ground_truth.publish(wrench_msg(stamp, self.frame_id, *sample.true_wrench))
+            fx, fz, tz = sample.true_wrench
+            self.ground_truth.publish(self.wrench_wire.encode(stamp_ns, (fx, 0.0, fz, 0.0, 0.0, tz)))
         if self.limb_truth is not None and sample.true_limb_pose is not None:
-            self.limb_truth.publish(pose_msg(stamp, self.frame_id, *sample.true_limb_pose))
+            self.limb_truth.publish(pose_msg(ns_to_stamp(stamp_ns), self.frame_id, *sample.true_limb_pose))
         self.published += 1
         self._last_sample_time = time.monotonic()
 

@@ -65,7 +65,8 @@ def test_v8_node_publishes_what_the_firmware_sent_and_survives_a_pulled_cable(tm
 
             port.unplug()
             assert probe.wait_until(lambda: probe.diagnostics and probe.diagnostics[-1]['link_state'] != 'connected', 5)
-            assert not probe.grip(True).success                  # the link is down: refused
+            refused = probe.grip(True)                           # the link is down: refused, and why
+            assert not refused.success and 'cannot send a command' in refused.message, refused.message
             count = len(probe.joint_states)
             port.plug()
             assert probe.wait_until(lambda: len(probe.joint_states) > count, 2.0), \
@@ -91,15 +92,16 @@ def test_v8_node_publishes_what_the_firmware_sent_and_survives_a_pulled_cable(tm
     assert len(probe.joint_states) <= len(emulator.sent)   # no line published twice
     assert not probe.current and not probe.pwm             # V8 reports angles only
     # the report's values, not only its keys: one of each fault injected, the reconnect, a
-    # device that streams (at most its 100 lines a second), and the latest link error: the
-    # grip refused while the cable was out
+    # device that streams (at most its 100 lines a second), and the latest link error: one of
+    # the outage's (the grip refused while the cable was out, or a reopen retried after it)
     assert (report['protocol'], report['port'], report['baud']) == ('taislab_v8', str(path), '500000')
     assert report['dropped_garbage'] == '1' and report['dropped_non_finite'] == '1'
     assert int(report['dropped_field_count']) >= 1          # 13 fields, and the cut line's merge
     assert int(report['connects']) == 2 and int(report['link_losses']) == 1
     assert 0.0 < float(report['sample_rate_hz']) <= 110.0
     assert float(report['seconds_since_last_sample']) < 1.0
-    assert 'cannot send a command' in report['last_link_error'] and 'is not open' in report['last_link_error']
+    last = report['last_link_error']
+    assert ('cannot send a command' in last and 'is not open' in last) or f'port {path} not available' in last, last
     assert int(report['samples_decoded']) >= int(report['samples_published']) > 0
 
 
