@@ -10,6 +10,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
+from rclpy.serialization import serialize_message
 from std_srvs.srv import SetBool
 
 from compliance_controller.law import STOP_LINEAR_DECEL, ComplianceParams
@@ -269,6 +270,17 @@ def test_a_limit_or_a_nan_in_any_component_zeroes_at_once(probe, components, cau
     assert len(sent) == 1                                         # no ramp: zero at once
     values = probe.report(lambda v: v['state'] == 'latched')
     assert values['stop_reason'] == cause and values['_level'] == ERROR
+
+
+def test_bytes_that_are_no_wrench_zero_at_once_as_a_non_finite_one(probe):
+    probe.replies(probe.stream(40, fx=10.0))
+    start = probe.count()
+    probe.publisher.publish(serialize_message(wrench(time.time_ns(), fx=10.0))[:30])   # cut before the values
+    sent = probe.wait_zero(start)
+    assert len(sent) == 1
+    values = probe.report(lambda v: v['state'] == 'latched')
+    assert values['stop_reason'] == 'non_finite_wrench' and values['_level'] == ERROR
+    assert 'an interaction_wrench that cannot be read' in probe.proc.text()
 
 
 def test_a_second_wrench_publisher_stops_and_blocks_enable_until_it_goes(probe):

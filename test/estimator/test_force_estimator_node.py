@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.srv import DescribeParameters
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -106,12 +107,16 @@ def test_bad_samples_are_dropped_counted_and_logged_once(estimator):
         result = replayer.replay([(i, m) for i, m in enumerate(stream)], speed=0.0,
                                  expected=lambda i: i in good)
         assert sorted(result.wrenches) == [1, 5, 8]
+        # bytes that are no JointState (cut inside the joint names), then a good sample again
+        replayer.publisher.publish(serialize_message(_sample(9, GRASP))[:40])
+        result = replayer.replay([(9, _sample(10, GRASP))], speed=0.0)
+        assert sorted(result.wrenches) == [1, 5, 8, 10]
 
         def counts():
             for array in diagnostics:
                 for status in array.status:
                     values = {kv.key: kv.value for kv in status.values}
-                    if values.get('samples_received') == '8':
+                    if values.get('samples_received') == '10':
                         return values
             return None
         deadline_values = None
@@ -120,11 +125,13 @@ def test_bad_samples_are_dropped_counted_and_logged_once(estimator):
             deadline_values = counts()
             if deadline_values:
                 break
-    assert deadline_values is not None, 'no diagnostics with the eight samples'
+    assert deadline_values is not None, 'no diagnostics with the ten samples'
+    assert deadline_values['dropped_undecodable'] == '1'
     assert deadline_values['dropped_non_finite'] == '2'
     assert deadline_values['dropped_missing_joint'] == '1'
     assert deadline_values['dropped_out_of_range'] == '2'
-    assert deadline_values['wrenches_published'] == '3'
+    assert deadline_values['wrenches_published'] == '4'
+    assert estimator.text().count('dropping samples (undecodable)') == 1
     assert estimator.text().count('dropping samples (non_finite)') == 1
     assert estimator.text().count('dropping samples (missing_joint)') == 1
     assert estimator.text().count('dropping samples (out_of_range)') == 1
