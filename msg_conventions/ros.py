@@ -1,5 +1,6 @@
 """The contract's ROS-side pieces: QoS profile, stamps, message construction, and what every
 node shares (`run_node`, `declare_parameters`, `Health` for drops and /diagnostics, `RateMeter`)."""
+import faulthandler
 import gc
 import math
 import time
@@ -266,10 +267,15 @@ def run_nodes(factories, args=None, startup_errors=(), logger_name='phri_gripper
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # A clean-up that has not ended after 10 s prints every thread's stack to stderr: a
+        # node was once seen not ending after Ctrl-C (one run in about twenty of bench.chain),
+        # and this is the evidence the next one leaves.
+        faulthandler.dump_traceback_later(10.0)
         executor.shutdown()
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return 0
