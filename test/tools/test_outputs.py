@@ -112,9 +112,10 @@ def test_a_full_disk_during_estimate_leaves_no_bag(tmp_path):
 
 @pytest.fixture(scope='module')
 def long_bag(tmp_path_factory) -> Path:
-    """interT1's joint_states fifteen times over: its output takes seconds to write."""
+    """interT1's joint_states 45 times over: its output takes about 3 s to write (15 times
+    gave 0.9 s, which a watcher starved of the GIL by the rest of the suite once missed)."""
     path = tmp_path_factory.mktemp('long') / 'long'
-    hostile.repeat_joint_states(BAG, path, times=15)
+    hostile.repeat_joint_states(BAG, path, times=45)
     return path
 
 
