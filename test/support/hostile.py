@@ -8,6 +8,7 @@ import shutil
 import signal
 import struct
 import subprocess
+import sys
 import threading
 import time
 import zipfile
@@ -50,19 +51,35 @@ def _limit_file_size(max_bytes):
     return preexec
 
 
+# Polls for a file in a process of its own: a thread of the test process can be kept from
+# running for seconds by the rest of a long suite, and then misses the moment.
+_FILE_WATCHER = """import glob, os, signal, sys, time
+pid, pattern = int(sys.argv[1]), sys.argv[2]
+while not glob.glob(pattern):
+    os.kill(pid, 0)               # gone: ProcessLookupError ends the watcher
+    time.sleep(0.002)
+os.kill(pid, signal.SIGINT)
+"""
+
+
 def run(args, timeout: float = 120.0, max_file_bytes: int | None = None, interrupt_when=None,
-        env=None, until_output: str | None = None, while_running=None) -> Run:
+        env=None, until_output: str | None = None, while_running=None, interrupt_when_file=None) -> Run:
     """Run a command to its end; its wall time and peak resident memory (its own, by wait4).
 
     interrupt_when: a predicate polled every 10 ms; when true the process gets SIGINT
-    (Ctrl-C). until_output: SIGINT once this text appears in its output (a node that
-    started), after while_running() returned, if given (what to do with the running node).
-    max_file_bytes: RLIMIT_FSIZE, a disk that fills up after that many bytes per file.
+    (Ctrl-C). interrupt_when_file: a glob pattern; SIGINT once a file matches it (watched
+    by a process of its own). until_output: SIGINT once this text appears in its output
+    (a node that started), after while_running() returned, if given (what to do with the
+    running node). max_file_bytes: RLIMIT_FSIZE, a disk that fills up after that many bytes
+    per file.
     """
     start = time.monotonic()
     proc = subprocess.Popen([str(a) for a in args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, cwd=REPO, env=env,
                             preexec_fn=_limit_file_size(max_file_bytes) if max_file_bytes else None)
+    file_watcher = None if interrupt_when_file is None else subprocess.Popen(
+        [sys.executable, '-c', _FILE_WATCHER, str(proc.pid), str(interrupt_when_file)],
+        stderr=subprocess.DEVNULL)
     chunks = {'out': [], 'err': []}
     readers = [threading.Thread(target=lambda s=stream, k=key: chunks[k].extend(s), daemon=True)
                for key, stream in (('out', proc.stdout), ('err', proc.stderr))]
@@ -86,6 +103,9 @@ def run(args, timeout: float = 120.0, max_file_bytes: int | None = None, interru
     watcher.start()
     _, status, usage = os.wait4(proc.pid, 0)
     proc.returncode = os.waitstatus_to_exitcode(status)
+    if file_watcher is not None:
+        file_watcher.kill()
+        file_watcher.wait()
     for reader in readers:
         reader.join(timeout=5)
     watcher.join(timeout=1)

@@ -112,8 +112,7 @@ def test_a_full_disk_during_estimate_leaves_no_bag(tmp_path):
 
 @pytest.fixture(scope='module')
 def long_bag(tmp_path_factory) -> Path:
-    """interT1's joint_states 45 times over: its output takes about 3 s to write (15 times
-    gave 0.9 s, which a watcher starved of the GIL by the rest of the suite once missed)."""
+    """interT1's joint_states 45 times over: its output takes about 3 s to write."""
     path = tmp_path_factory.mktemp('long') / 'long'
     hostile.repeat_joint_states(BAG, path, times=45)
     return path
@@ -121,7 +120,7 @@ def long_bag(tmp_path_factory) -> Path:
 
 def test_ctrl_c_while_writing_leaves_nothing_and_a_rerun_works(tmp_path, long_bag):
     out = tmp_path / 'out'
-    result = phri('estimate', long_bag, out, interrupt_when=lambda: bool(hostile.partial_outputs(tmp_path)))
+    result = phri('estimate', long_bag, out, interrupt_when_file=tmp_path / '.*.partial-*')
     assert_one_line_error(result, 'interrupted', 'no output', code=130)
     assert not out.exists() and hostile.partial_outputs(tmp_path) == []
     assert phri('estimate', long_bag, out).returncode == 0
