@@ -43,11 +43,15 @@ class Run:
         return [line for line in self.stderr.splitlines() if line.strip()]
 
 
-def _limit_file_size(max_bytes):
+def _preexec(max_bytes):
     def preexec():
-        import resource
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # a write past the limit fails (EFBIG)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (max_bytes, max_bytes))
+        # Ctrl-C as a shell starts a command: a SIGINT ignored in the test process (inherited
+        # across exec) would make the command ignore Ctrl-C too; seen in the full suite.
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        if max_bytes is not None:
+            import resource
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # a write past the limit fails (EFBIG)
+            resource.setrlimit(resource.RLIMIT_FSIZE, (max_bytes, max_bytes))
     return preexec
 
 
@@ -76,7 +80,7 @@ def run(args, timeout: float = 120.0, max_file_bytes: int | None = None, interru
     start = time.monotonic()
     proc = subprocess.Popen([str(a) for a in args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, cwd=REPO, env=env,
-                            preexec_fn=_limit_file_size(max_file_bytes) if max_file_bytes else None)
+                            preexec_fn=_preexec(max_file_bytes))
     file_watcher = None if interrupt_when_file is None else subprocess.Popen(
         [sys.executable, '-c', _FILE_WATCHER, str(proc.pid), str(interrupt_when_file)],
         stderr=subprocess.DEVNULL)
