@@ -179,7 +179,7 @@ def test_offline_run_is_the_same_as_one_estimate_at_a_time():
 @pytest.mark.parametrize('kwargs, match', [
     (dict(mu=0.0), 'mu'), (dict(safety_factor=0.9), 'safety_factor'),
     (dict(loose=1.3), 'bands'), (dict(step=0.0), 'step'), (dict(force_margin=-0.01), 'force_margin'),
-    (dict(force_margin=0.51), 'force_margin')])
+    (dict(force_margin=0.51), 'force_margin'), (dict(mu=2.01), 'mu'), (dict(step=0.11), 'step')])
 def test_bad_parameters_are_refused(kwargs, match):
     with pytest.raises(RegulatorError, match=match):
         GripTable(**kwargs)
