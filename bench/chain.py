@@ -33,7 +33,6 @@ Writes bench/results/chain.md.
 import argparse
 import json
 import os
-import platform
 import random
 import signal
 import subprocess
@@ -41,7 +40,6 @@ import sys
 import tempfile
 import threading
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +47,7 @@ import numpy as np
 from msg_conventions.stamps import stamp_to_ns
 from phri_tools.latency import match_lines, wire_ns
 
-from .common import RESULTS, machine
+from .common import write_timed_results
 
 REPO = Path(__file__).resolve().parent.parent
 BAUD = 500000                  # taislab_v8's
@@ -361,12 +359,6 @@ def main(argv=None) -> int:
               f'--deployments {args.deployments}' + (' --no-stages' if args.no_stages else '') + \
               (' --no-baseline' if args.no_baseline else '')
     text = [
-        '# The chain end to end: line written on the serial port -> twist received', '',
-        f'Command: `{command}`  ',
-        f'Machine: {machine()}, {platform.node()}  ',
-        f'Date: {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}; {time.monotonic() - started:.0f} s in all  ',
-        f'Load average (1, 5, 15 min) before: {" ".join(f"{x:.2f}" for x in load_before)}, after: '
-        f'{" ".join(f"{x:.2f}" for x in os.getloadavg())}', '',
         'taislab_v8 lines (the recording interT1) written on a pseudo-terminal by a writer process at '
         'the rate; gripper_driver (serial) -> force_estimator (analytical) -> compliance_controller '
         '(enabled); a plain rclpy subscriber in the benchmark process stamps each twist_cmd on arrival. '
@@ -380,9 +372,8 @@ def main(argv=None) -> int:
         for run, table in stages:
             text += [f'### {LABELS[run["deployment"]]}, {run["rate"]:g} Hz', '', *HEADER, summary_row(run), '',
                      *table, '']
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / 'chain.md').write_text('\n'.join(text) + '\n')
-    print('\n'.join(text))
+    write_timed_results('chain', 'The chain end to end: line written on the serial port -> twist received',
+                        command, load_before, text, elapsed=time.monotonic() - started)
     return 0
 
 

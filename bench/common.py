@@ -44,3 +44,25 @@ def write_results(name: str, title: str, lines: list[str]) -> Path:
     path.write_text(text)
     print(text)
     return path
+
+
+def _loads(values) -> str:
+    return ' '.join(f'{x:.2f}' for x in values)
+
+
+def write_timed_results(name: str, title: str, command: str, load_before, lines: list[str],
+                        elapsed: float | None = None) -> Path:
+    """bench/results/<name>.md headed as a timing benchmark: the command, machine and host,
+    date (and the run's length), and the load before and after, which its figures depend on."""
+    date = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
+    length = '' if elapsed is None else f'; {elapsed:.0f} s in all'
+    text = '\n'.join([
+        f'# {title}', '', f'Command: `{command}`  ', f'Machine: {machine()}, {platform.node()}  ',
+        f'Date: {date}{length}  ',
+        f'Load average (1, 5, 15 min) before: {_loads(load_before)}, after: {_loads(os.getloadavg())}', '',
+        *lines])
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path = RESULTS / f'{name}.md'
+    path.write_text(text + '\n')
+    print(text)
+    return path

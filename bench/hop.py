@@ -18,7 +18,6 @@ Writes bench/results/hop.md.
 """
 import argparse
 import os
-import platform
 import random
 import select
 import struct
@@ -28,12 +27,11 @@ import tempfile
 import threading
 import time
 import tty
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 
-from .common import REPO, RESULTS, machine
+from .common import REPO, write_timed_results
 
 JOINTS = [f'finger{f}_{j}' for f in range(1, 5) for j in ('a', '1', '2')]
 VARIANTS = {'messages': 'rclpy messages, events executor (the nodes\' way)',
@@ -191,21 +189,14 @@ def main(argv=None) -> int:
         for variant, label in VARIANTS.items():
             rows.append(row(f'one hop: {label}', rate, hop_run(variant, rate, args.seconds), expected))
             print(rows[-1], flush=True)
-    text = [
-        '# The floor under the chain: one rclpy hop, and the serial port alone', '',
-        f'Command: `.venv/bin/python -m bench.hop --seconds {args.seconds:g} --rates {args.rates}`  ',
-        f'Machine: {machine()}, {platform.node()}  ',
-        f'Date: {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}  ',
-        f'Load average (1, 5, 15 min) before: {" ".join(f"{x:.2f}" for x in load_before)}, after: '
-        f'{" ".join(f"{x:.2f}" for x in os.getloadavg())}', '',
-        'Hop: stamp just before `publish` in one process -> arrival in the subscription callback of '
-        'another (a 12-joint JointState, the contract QoS). Port: the write of a line on a '
-        'pseudo-terminal -> the return of the reader\'s read. bench.chain\'s line -> twist crosses the '
-        'port and three hops, with the nodes\' work on top.', '',
-        '| path | rate | p50 µs | p99 µs | max µs | arrived |', '|---|---|---|---|---|---|', *rows]
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / 'hop.md').write_text('\n'.join(text) + '\n')
-    print('\n'.join(text))
+    write_timed_results(
+        'hop', 'The floor under the chain: one rclpy hop, and the serial port alone',
+        f'.venv/bin/python -m bench.hop --seconds {args.seconds:g} --rates {args.rates}', load_before, [
+            'Hop: stamp just before `publish` in one process -> arrival in the subscription callback of '
+            'another (a 12-joint JointState, the contract QoS). Port: the write of a line on a '
+            'pseudo-terminal -> the return of the reader\'s read. bench.chain\'s line -> twist crosses the '
+            'port and three hops, with the nodes\' work on top.', '',
+            '| path | rate | p50 µs | p99 µs | max µs | arrived |', '|---|---|---|---|---|---|', *rows])
     return 0
 
 
