@@ -101,10 +101,16 @@ GRIPPER_SETUP = {
         initial=(0.4, 1.0, 0.2), return_rest_length=0.040),
 }
 SAMPLE_ITERATIONS = 12          # Newton iterations before a sample's step is split or limited
+SLIDE_ITERATIONS = 40           # a sliding sample: no warm Jacobian, the limb moves far
 SERVO_INERTIA = 2.5e-3            # kg·m², J_m at the output (rotor ~1e-7 kg·m² × ratio²), assumed
 PASSIVE_FRICTION = Friction(torque=0.004, stiffness=2.0)   # N·m, N·m/rad (assumed)
 GEARBOX_FRICTION = Friction(torque=0.03, stiffness=20.0)
 SKIN_FRICTION = SkinFriction(mu=0.6, stiffness=600.0)
+# The person's arm damps the forearm's motion where the grasp lets it slide (N·s/m, N·s/m,
+# N·m·s/rad; assumed, the order of the human hand's endpoint viscosity in posture, in the
+# ratio of the arm's hold stiffness): a pull the grasp does not hold moves the forearm out
+# at (pull − what the pads hold) / ARM_DAMPING.
+ARM_DAMPING = (10.0, 10.0, 0.1)
 
 
 class GraspSimulator:
@@ -258,8 +264,7 @@ class GraspSimulator:
         the wrench; failing that (a large reconfiguration: the grasp opening, contact lost),
         damped pseudo-time steps to the new static equilibrium (`GraspPhysics.settle`). If there
         is no equilibrium at all, the grasp cannot resist that much: the person's limb
-        slips, and the wrench that reaches the gripper is the largest fraction of the way
-        from the last one that the grasp holds (`self.slipping` is set)."""
+        slides along the force the grasp does not hold (`_slide`, `self.slipping` is set)."""
         dynamics = self.realism.servo_dynamics
         previous = self._previous_wrench
         bias = self._hold_bias(self.pose_reference)
@@ -276,42 +281,35 @@ class GraspSimulator:
                 pass
         if attempt is None:
             self.slipping = True
-            wrench, attempt = self._largest_held(previous, wrench, bias, dt, dynamics)
+            attempt = self._slide(previous, wrench, bias, dt, dynamics)
         self._previous_wrench = np.asarray(wrench, dtype=float)
         self._reconfiguring = False
         return attempt
 
-    def _largest_held(self, previous, wrench, bias, dt, dynamics):
-        """(wrench, (state, evaluation)): the largest fraction of the way to `wrench` the grasp
-        holds, from the last wrench or, if even that no longer holds (a servo yielding
-        under its torque limit), from no wrench at all."""
-        for base in (previous, np.zeros(3)):
-            held = self._attempt(previous, base, bias, dt, dynamics, pieces=(1, 4))
-            if held is None and not base.any():
-                try:
-                    state, ev, it = self.physics.settle(self.state, self._inputs(bias, dt, False))
-                    self.iterations += it
-                    held = state, ev
-                except SimulationError:
-                    held = None
-            if held is None:
-                continue
-            low = 0.0
-            for _ in range(8):
-                mid = 0.5 * (low + 1.0) if low else 0.5
-                trial = self._attempt(base, base + mid * (wrench - base), bias, dt, dynamics, pieces=(1,))
-                if trial is None:
-                    break
-                low, held = mid, trial
-            return base + low * (wrench - base), held
-        raise SimulationError(f'{self.description.name}: no equilibrium even without a human '
-                              f'wrench: the grasp is lost')
+    def _slide(self, previous, wrench, bias, dt, dynamics):
+        """(state, evaluation) of a sample whose wrench no equilibrium holds: the limb moves on
+        from where it is, along the force the grasp does not hold, against the person's arm
+        (its viscous damping ARM_DAMPING: the net force on the limb is its speed times that),
+        every sliding pad at its friction cone. A limb that no pad touches any more has left
+        the grasp: SimulationError."""
+        attempt = self._attempt(previous, wrench, bias, dt, dynamics, pieces=(1, 2, 4, 8, 16),
+                                arm_damping=ARM_DAMPING)
+        if attempt is None:
+            out = (self.state[3 * self.n:] - self.rest_pose) * 1e3
+            raise SimulationError(f'{self.description.name}: no equilibrium even with the limb sliding '
+                                  f'(it is {out[0]:.1f} mm, {out[1]:.1f} mm out): the grasp is lost')
+        if not (attempt[1].pad_force > 0).any():
+            raise SimulationError(f'{self.description.name}: the forearm slid out of the grasp '
+                                  f'(no pad touches it): the grasp is lost')
+        return attempt
 
-    def _attempt(self, previous, wrench, bias, dt, dynamics, pieces=(1, 2, 4, 8)):
-        """(state, evaluation) for `wrench`, reached from `previous` in so many substeps; None."""
+    def _attempt(self, previous, wrench, bias, dt, dynamics, pieces=(1, 2, 4, 8), arm_damping=None):
+        """(state, evaluation) for `wrench`, reached from `previous` in so many substeps; None.
+        With `arm_damping` (x, z, φ) the limb's balance has the person's arm damping its motion
+        over each substep: no static equilibrium, the limb moves."""
         saved = (self.anchors.copy(), self.theta_a_prev.copy(), self.theta_a_prev2.copy(),
                  None if self.pad_anchors is None else self.pad_anchors.copy())
-        if self._state_before is not None:
+        if self._state_before is not None and arm_damping is None:
             # Predictor: the smooth motion of the last two samples, extrapolated.
             try:
                 guess = 2 * self.state - self._state_before
@@ -327,7 +325,11 @@ class GraspSimulator:
                 for k in range(1, count + 1):
                     w = previous + (wrench - previous) * k / count
                     inputs = self._inputs(w + bias, dt / count if dynamics else dt, dynamics)
-                    state, ev, it = self.physics.solve(state, inputs, max_iter=SAMPLE_ITERATIONS)
+                    if arm_damping is None:
+                        state, ev, it = self.physics.solve(state, inputs, max_iter=SAMPLE_ITERATIONS)
+                    else:
+                        relax = self._slide_damping(arm_damping, dynamics) * count / dt
+                        state, ev, it = self.physics.solve(state, inputs, max_iter=SLIDE_ITERATIONS, relax=relax)
                     self.iterations += it
                     if k < count:
                         self._update_memory(state, dt / count)
@@ -336,6 +338,15 @@ class GraspSimulator:
                 self.anchors, self.theta_a_prev, self.theta_a_prev2, self.pad_anchors = (
                     None if a is None else a.copy() for a in saved)
         return None
+
+    def _slide_damping(self, arm_damping, dynamics):
+        """Per state variable [N·m·s/rad at a joint, N·s/m, N·m·s/rad on the limb]: the arm's on
+        the limb; without servo dynamics (eq. 5 off) the servo's back-EMF damping B_m at θa too,
+        which a finger snapping open under the slide needs (it has no other speed)."""
+        joints = np.zeros((self.n, 3))
+        if not dynamics:
+            joints[:, 0] = self.config.servo.damping
+        return np.concatenate([joints.ravel(), np.asarray(arm_damping, dtype=float)])
 
     def _hold_bias(self, reference):
         """The arm's spring is −k·pose in physics; a moved reference adds +k·reference."""

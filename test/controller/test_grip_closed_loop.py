@@ -25,7 +25,9 @@ def pull_out(t):
     return np.array([0.0, PULL * (0.5 - 0.5 * np.cos(2 * np.pi * phase)), 0.0])
 
 
-def closed_loop(table=GripTable(), duration=3.5):
+def closed_loop(table=GripTable(), duration=3.5, rereference_at=None):
+    """Grip force (true), command, slipping per sample; `rereference_at`: the sample at which
+    the estimator takes its grasp reference again (what its ~/tare does)."""
     sim = GraspSimulator(GRIPPER, 'hold', PERSON, Realism.full(), duration=duration, rate_hz=RATE)
     contacts = ContactForces(AnalyticalModel(GRIPPER))
     regulator = GripRegulator(GRIPPER.n_fingers, table, GRIPPER.comfort, FLOOR)
@@ -35,6 +37,8 @@ def closed_loop(table=GripTable(), duration=3.5):
         sample = sim.step(k / RATE, human_wrench=pull_out(k / RATE))
         grip.append(sim.last_evaluation.pad_force.sum(-1).min())     # true: every finger's squeeze
         slipping.append(sample.slipping)
+        if k == rereference_at:
+            contacts.rereference()
         sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.update(*contacts.step(sample.joints)))
         command.append(regulator.command.max())
     return np.array(grip), np.array(command), np.array(slipping)
@@ -43,13 +47,18 @@ def closed_loop(table=GripTable(), duration=3.5):
 def test_a_pull_out_never_squeezes_the_forearm_past_the_comfort_bound():
     """The pull slides the fixed grasp: the regulator closes, to the bound's goal PWM, and
     the true grip force (the least finger squeeze, simulator truth) stays within the
-    bound's 10 N on every sample, through the pull and after it (the forearm settles back
-    into a grip closed for the pull: the force, not the command, opens it)."""
+    bound's 10 N on every sample, through the pull and after it. The forearm stays where
+    it slid (about 4 mm out): the contact forces, taken against the grasp reference, read
+    that as load, so the grip is given back only once the estimator takes its reference
+    again (its ~/tare, here at 2.6 s, the pull over)."""
     grip, command, slipping = closed_loop()
     assert slipping.any()                                   # the load needed more grip
     assert command.max() == GRIPPER.comfort.max_grip_pwm    # and got it, up to the bound
     assert grip.max() <= GRIPPER.comfort.max_finger_force, f'{grip.max():.2f} N'
-    assert command[-1] == FLOOR                              # given back after the pull
+    assert command[-1] > FLOOR                              # the slid forearm reads as load
+    grip, command, _ = closed_loop(rereference_at=int(2.6 * RATE))
+    assert grip.max() <= GRIPPER.comfort.max_finger_force, f'{grip.max():.2f} N'
+    assert command[-1] == FLOOR                              # given back after the tare
 
 
 def test_capping_the_command_alone_squeezes_this_forearm_past_the_bound():

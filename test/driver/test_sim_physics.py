@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from force_estimator.analytical import AnalyticalModel
-from gripper_driver.sim import PROFILES, GraspSimulator, Realism
+from gripper_driver.sim import PROFILES, GraspSimulator, Realism, SimulationError
 from gripper_driver.sim.physics import JOINT_TOLERANCE, LIMB_FORCE_TOLERANCE, LIMB_TORQUE_TOLERANCE
-from gripper_driver.sim.simulator import GEARBOX_FRICTION, PASSIVE_FRICTION
+from gripper_driver.sim.simulator import ARM_DAMPING, GEARBOX_FRICTION, PASSIVE_FRICTION
 from gripper_model.description import load_description
 from gripper_model.kinematics import finger_points, five_bar_theta1
 
@@ -17,12 +17,18 @@ TWO = load_description('uma_2f_rigid')
 RATE = 100.0
 
 
-def run(description, profile, realism, seed=1, duration=6.0, every=1):
-    """Samples and (state, evaluation) of the simulator after each step."""
+def run(description, profile, realism, seed=1, duration=6.0, every=1, until_lost=False):
+    """Samples and (state, evaluation) of the simulator after each step; `until_lost`: up to
+    the sample at which the forearm leaves the grasp, if it does."""
     sim = GraspSimulator(description, profile, seed, realism, duration=duration, rate_hz=RATE)
     samples, snapshots = [], []
     for k in range(int(duration * RATE)):
-        samples.append(sim.step(k / RATE))
+        try:
+            samples.append(sim.step(k / RATE))
+        except SimulationError:
+            if not until_lost:
+                raise
+            break
         if k % every == 0:
             snapshots.append((sim.state.copy(), sim.last_evaluation))
     return sim, samples, snapshots
@@ -38,9 +44,11 @@ def test_ideal_simulation_is_recovered_by_the_analytical_model(profile):
     checked through the per-pad forces instead: the estimator's virtual-work normal forces
     must equal the simulator's penalty forces (to 1e-5 N: the solver's joint tolerance
     over the shortest moment arm, far below one sensor count's worth of force), and with
-    the palm's reaction they must add up to the true Fz.
+    the palm's reaction they must add up to the true Fz. The frictionless grasp holds
+    `pull_free` for its first 2 s (about 10 N); the rest of the pull takes the forearm out.
     """
-    sim, samples, snapshots = run(FOUR, profile, Realism.ideal())
+    sim, samples, snapshots = run(FOUR, profile, Realism.ideal(), until_lost=profile == 'pull_free')
+    assert len(samples) >= 2 * RATE
     joints = np.array([s.joints for s in samples])
     truth = np.array([s.true_wrench for s in samples])
     estimate = AnalyticalModel(FOUR).wrench(joints)
@@ -230,21 +238,42 @@ def test_the_default_profile_is_hold():
         assert default.step(k / RATE).joints.tolist() == hold.step(k / RATE).joints.tolist()
 
 
-def test_a_push_beyond_the_grasp_slips_instead_of_failing():
+def test_a_push_beyond_the_grasp_carries_the_forearm_along_it_out_of_the_grasp():
     """60 N sideways is more than the 4-finger grasp resists (its servos yield at 0.18 N·m,
-    its pads slide on the skin): the simulator keeps running, flags the samples
-    `slipping`, and what reaches the gripper is a real equilibrium with less than the
-    person asked for."""
+    its pads slide on the skin): no equilibrium holds it, so the forearm moves along the
+    push against the person's arm damping, the net force on it that damping times its speed
+    (one solve per sample here: the solver's tolerance), and what reaches the gripper is
+    what the pads hold, less than the push. It moves on along the push, never back, and
+    once it has gone past the fingers the grasp is lost: SimulationError, not a limb put
+    back into the grasp."""
     sim = GraspSimulator(FOUR, 'hold', seed=0, realism=Realism.full())
-    samples = [sim.step(k / RATE, human_wrench=(60.0, 0, 0)) for k in range(6)]
-    assert any(s.slipping for s in samples)
-    last = samples[-1]
-    assert 5.0 < last.true_wrench[0] < 60.0
+    before = sim.state[-3:].copy()
+    first = sim.step(0.0, human_wrench=(60.0, 0, 0))
+    assert sim.slipping and 5.0 < first.true_wrench[0] < 60.0
     ev = sim.last_evaluation
     assert np.abs(ev.finger_residual).max() <= JOINT_TOLERANCE
-    assert np.abs(ev.limb_residual[:2]).max() <= LIMB_FORCE_TOLERANCE
+    speed = (sim.state[-3:] - before) * RATE
+    np.testing.assert_allclose(ev.limb_residual[:2], np.asarray(ARM_DAMPING[:2]) * speed[:2],
+                               rtol=0, atol=LIMB_FORCE_TOLERANCE)
+    pushed = [first.limb_displacement[0]]
+    with pytest.raises(SimulationError, match='grasp is lost'):
+        for k in range(1, 20):
+            sample = sim.step(k / RATE, human_wrench=(60.0, 0, 0))
+            assert sample.slipping and sample.true_wrench[0] < 60.0
+            pushed.append(sample.limb_displacement[0])
+    assert (np.diff(pushed) > 0).all()
+
+
+def test_a_push_the_grasp_holds_springs_back_when_it_ends():
+    """45 N sideways the grasp still holds (the pads slide, the fingers yield, an
+    equilibrium exists): the forearm goes about 20 mm along the push and, the push gone,
+    comes back to within the few mm its pads slid on the skin."""
+    sim = GraspSimulator(FOUR, 'hold', seed=0, realism=Realism.full())
+    pushed = [sim.step(k / RATE, human_wrench=(45.0, 0, 0)) for k in range(6)]
+    assert all(abs(s.true_wrench[0] - 45.0) < 0.5 for s in pushed[1:])
     back = [sim.step((6 + k) / RATE, human_wrench=(0, 0, 0)) for k in range(20)]
-    assert not back[-1].slipping and abs(back[-1].true_wrench[0]) < 0.5
+    assert abs(back[-1].true_wrench[0]) < 0.5
+    assert abs(back[-1].limb_displacement[0]) < 0.5 * abs(pushed[-1].limb_displacement[0])
 
 
 def test_bad_step_inputs_are_refused_and_lose_nothing():

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from gripper_driver.sim import GraspSimulator, Realism
+from gripper_driver.sim import GraspSimulator, Realism, SimulationError
 from gripper_driver.sim.physics import JOINT_TOLERANCE, LIMB_FORCE_TOLERANCE
 from gripper_driver.sim.simulator import SKIN_FRICTION
 from gripper_model.description import load_description
@@ -50,11 +50,52 @@ def test_a_pull_free_slides_the_forearm_out_of_the_fixed_grasp_and_a_firmer_grip
 
 
 def test_ideal_pads_are_frictionless():
+    """No pad carries shear, up to the pull that takes the forearm out of a frictionless
+    grasp (after its first 2 s)."""
     sim = GraspSimulator(FOUR, 'pull_free', 1, Realism.ideal(), duration=4.0)
     for k in range(300):
-        sample = sim.step(k / RATE)
+        try:
+            sample = sim.step(k / RATE)
+        except SimulationError:
+            assert k >= 2 * RATE
+            break
         assert not sample.pads_sliding.any()
         assert not sim.last_evaluation.pad_tangential.any()
+
+
+def ramp_pull(seed, peak=25.0):
+    """The fixed grasp of person `seed` against a pull out of the grasp (+Z) growing
+    steadily from 0 to `peak` N over 4 s: (limb z [m], true Fz on the gripper, pull, slipping)
+    per sample, up to the sample at which the grasp is lost (then `lost` is its time)."""
+    sim = GraspSimulator(FOUR, 'hold', seed, Realism.full(), duration=6.0, rate_hz=RATE)
+    z, held, pulls, slipping, lost = [], [], [], [], None
+    for k in range(int(6.0 * RATE)):
+        pull = peak * min(max((k / RATE - 0.5) / 4.0, 0.0), 1.0)
+        try:
+            sample = sim.step(k / RATE, human_wrench=(0.0, pull, 0.0))
+        except SimulationError:
+            lost = k / RATE
+            break
+        z.append(sample.limb_displacement[1])
+        held.append(sample.true_wrench[1])
+        pulls.append(pull)
+        slipping.append(sim.slipping)
+    return np.array(z), np.array(held), np.array(pulls), np.array(slipping), lost
+
+
+@pytest.mark.parametrize('seed', [1, 11])
+def test_a_pull_beyond_the_grasp_carries_the_forearm_out_never_back_in(seed):
+    """A pull that grows steadily past what the fixed grasp holds: the forearm goes out
+    along it and never back (from one sample to the next, by no more than 1 µm: the
+    solver's 1 µN on the limb over the person's arm's 5 N/m), the samples that no
+    equilibrium holds are `slipping` with the gripper holding less than the pull, and the
+    grasp is lost (SimulationError) once the pull passes the most it held, not a forearm
+    put back into the grasp to be pulled out again."""
+    z, held, pulls, slipping, lost = ramp_pull(seed)
+    assert np.diff(z).min() >= -1e-6, f'the forearm jumped {-np.diff(z).min() * 1e3:.1f} mm back in'
+    assert lost is not None and pulls[-1] > held.max()
+    assert slipping.any() and (held[slipping] < pulls[slipping]).all()
+    assert z[-1] > 0.02        # out past the give of the grasp (a few mm)
 
 
 def test_grip_torque_sets_the_squeeze_and_refuses_nonsense():
