@@ -95,6 +95,31 @@
         </profile>
       </profiles>
     </enclave>
+    <enclave path="/phri_gripper/grip_controller">
+      <profiles>
+        <profile ns="/gripper" node="grip_controller">
+          <topics subscribe="ALLOW">
+            <topic>contact_forces</topic>
+          </topics>
+          <topics publish="ALLOW">
+            <topic>grip_cmd</topic>
+            <topic>/diagnostics</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/enable</service>
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/get_type_description</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
     <!-- The person's operator station: arms and disarms, grips, tares, tunes. Nobody else
          may call these services, and the operator publishes nothing the arm follows. -->
     <enclave path="/phri_gripper/operator">
@@ -102,6 +127,7 @@
         <profile ns="/gripper" node="operator">
           <services request="ALLOW">
             <service>compliance_controller/enable</service>
+            <service>grip_controller/enable</service>
             <service>compliance_controller/set_parameters</service>
             <service>compliance_controller/get_parameters</service>
             <service>force_estimator/tare</service>

@@ -18,6 +18,7 @@ NODES = {
                         {'method': 'hybrid', 'model_path': str(REPO / 'models' / 'taislab_4f_compliant_hybrid.npz')},
                         'estimating the interaction wrench'),
     'compliance_controller': ('compliance_controller.node', {}, 'compliance controller ready'),
+    'grip_controller': ('grip_controller.node', {}, 'grip controller ready'),
 }
 # ROS 2's own per-node endpoints that are not the node's choice: the hidden ones the client
 # library adds (none here); everything else, rosout and the parameter services included, is
@@ -89,7 +90,8 @@ def test_the_operator_may_call_only_services_that_exist():
     policy = policy_of()
     served = set().union(*(policy[node]['reply'] for node in NODES))
     assert policy['operator']['request'] and policy['operator']['request'] <= served
-    assert not policy['operator']['publish'] & {'/gripper/interaction_wrench', '/gripper/twist_cmd'}
+    assert not policy['operator']['publish'] & {'/gripper/interaction_wrench', '/gripper/twist_cmd',
+                                                '/gripper/contact_forces', '/gripper/grip_cmd'}
 
 
 def test_the_policy_is_installed():
