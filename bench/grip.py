@@ -95,9 +95,10 @@ def closed_loop(profile: str, seed: int, regulate: bool, duration=DURATION, wren
 
 
 def reseated(sim, sample, person) -> bool:
-    """The simulator found no equilibrium even for the last wrench it held and fell back to
-    no wrench at all: the forearm springs back into the grasp from wherever the pull had
-    taken it (the next sample applies the whole pull to it again)."""
+    """The simulator's old fallback for a pull beyond what the grasp holds (no wrench at all:
+    the forearm sprang back into the grasp and the next sample applied the whole pull to it
+    again), which it no longer has: a sample `slipping` with next to nothing reaching the
+    gripper under a pull. Kept as a check that none happens."""
     pull = np.linalg.norm(person[:2])
     return bool(sim.slipping and pull > 5.0 and np.linalg.norm(sample.true_wrench[:2]) < 0.1 * pull)
 
@@ -134,6 +135,8 @@ def compare(profile, seed):
     holdable = min(slides[0] if len(slides) else len(at_bound['slipping']), len(fixed['slipping']),
                    len(regulated['slipping']))
     size = lambda run, n=None: np.linalg.norm(run['displacement'][:n, :2], axis=1).max() * 1e3  # noqa: E731
+    at = lambda run, k: np.linalg.norm(run['displacement'][k, :2]) * 1e3  # noqa: E731
+    first_slide = np.flatnonzero(fixed['slipping'])
     grip = lambda run: run['squeeze'].min(1)  # noqa: E731
     over_fixed, seated_fixed, _ = over_bound(fixed, bound.max_finger_force)
     over_regulated, seated_regulated, command_over = over_bound(regulated, bound.max_finger_force)
@@ -142,6 +145,13 @@ def compare(profile, seed):
             np.arange(0, DURATION, 1 / RATE))[:, :2].__abs__().max(0),
         fixed=size(fixed), regulated=size(regulated), until=until / RATE,
         acts=acted[0] / RATE if len(acted) else None,
+        # Both runs are the same up to the regulator's first command: how far the forearm had
+        # gone by then, and by the fixed grasp's first sliding sample.
+        moved_acts=at(fixed, acted[0]) if len(acted) and acted[0] < len(fixed['displacement']) else None,
+        first_slide=first_slide[0] / RATE if len(first_slide) else None,
+        moved_first_slide=at(fixed, first_slide[0]) if len(first_slide) else None,
+        grip_moved_until=grip_moved(fixed, regulated, until),
+        grip_moved_holdable=grip_moved(fixed, regulated, holdable),
         fixed_until=size(fixed, until), regulated_until=size(regulated, until),
         holdable=holdable / RATE, fixed_holdable=size(fixed, holdable), regulated_holdable=size(regulated, holdable),
         fixed_slides=int(fixed['slipping'][:holdable].sum()),
@@ -157,6 +167,17 @@ def compare(profile, seed):
         slid_regulated_until=regulated['slid'][:until][-1] * 1e3 if until else 0.0,
         freed_fixed=fixed['freed'], freed_regulated=regulated['freed'])
     return row, fixed, regulated, at_bound
+
+
+def grip_moved(fixed, regulated, n):
+    """How much further the regulated forearm is than the fixed one [mm] (largest over the first
+    n samples) on samples where neither grasp slides: the grip's own motion, not a slip."""
+    n = min(n, len(fixed['slipping']), len(regulated['slipping']))
+    still = ~fixed['slipping'][:n] & ~regulated['slipping'][:n]
+    if not still.any():
+        return 0.0
+    norm = lambda run: np.linalg.norm(run['displacement'][:n, :2], axis=1)[still] * 1e3  # noqa: E731
+    return float(max((norm(regulated) - norm(fixed)).max(), 0.0))
 
 
 def plot(fixed, regulated, path, title):
@@ -313,13 +334,42 @@ def must_hold(rows) -> list[str]:
         spare = [r for r in rows if r[slides_key] == 0]
         out.append(f'- {name}: at most half on {len(held)} of the {len(applies)} runs where the fixed grasp '
                    f'slides in the window ({", ".join(run_ratio(r, fixed_key, regulated_key) for r in held)}); '
-                   f'not on {", ".join(run_ratio(r, fixed_key, regulated_key) for r in failed) or "none"}. '
+                   f'not on {"; ".join(failed_ratio(r, fixed_key, regulated_key) for r in failed) or "none"}. '
                    f'The fixed grasp does not slide in it on the other {len(spare)}: nothing to halve.')
     return out
 
 
 def run_ratio(r, fixed_key, regulated_key) -> str:
     return f"{r['profile']} {r['seed']}: {r[regulated_key] / max(r[fixed_key], 1e-12):.2f}"
+
+
+def why_not(r, fixed_key, regulated_key) -> str:
+    """A run not halved: what the displacement already was when the grip could first act, or
+    the grip's own motion where the regulated forearm went further than the fixed one."""
+    half = 0.5 * r[fixed_key]
+    moved = r['grip_moved_until' if fixed_key == 'fixed_until' else 'grip_moved_holdable']
+    if r[regulated_key] > r[fixed_key] and moved > 0:
+        return (f"the regulated forearm {moved:.2f} mm further than the fixed one on samples where neither "
+                f"grasp slides: closing the grip moves it")
+    if r['moved_first_slide'] is not None and r['moved_first_slide'] > half:
+        return (f"{r['moved_first_slide']:.2f} mm already at the fixed grasp's first slide, the give before "
+                f"any slide, more than half its {r[fixed_key]:.2f}")
+    if r['acts'] is not None and r['first_slide'] is not None and r['acts'] > r['first_slide']:
+        return (f"the regulator first acts {round((r['acts'] - r['first_slide']) * RATE)} samples after the "
+                f"fixed grasp's first slide, {r['moved_acts']:.2f} mm then ({r['moved_first_slide']:.2f} mm at "
+                f"the slide, half its {r[fixed_key]:.2f} is {half:.2f}): the estimate shows the slide late")
+    if r['moved_acts'] is not None and r['moved_acts'] > half:
+        return (f"{r['moved_acts']:.2f} mm already when the regulator first acts, more than half the fixed "
+                f"grasp's {r[fixed_key]:.2f}")
+    return None
+
+
+def failed_ratio(r, fixed_key, regulated_key) -> str:
+    why = why_not(r, fixed_key, regulated_key)
+    if why is None:   # the grip acted in time and the forearm still went on
+        why = (f"{r['moved_acts']:.2f} mm when the regulator first acts, at {r['acts']:.2f} s, the bound reached at "
+               f"{r['until']:.2f} s, and the regulated forearm went on to {r[regulated_key]:.2f} mm")
+    return f"{run_ratio(r, fixed_key, regulated_key)} ({why})"
 
 
 def estimate_error(runs, low=9.0, high=11.0):
@@ -342,7 +392,7 @@ def main():
         print({k: v for k, v in row.items() if k != 'peak'}, flush=True)
     plot(*runs[('pull_free', 6)][:2], RESULTS / 'grip.png', 'pull_free, seed 6: the person pulls 16 N out of the grasp')
     plot(*runs[('pull_free', 2)][:2], RESULTS / 'grip_pull_free_2.png',
-         'pull_free, seed 2: 22 N out of the grasp, beyond the bound; the forearm re-seated by the simulator')
+         'pull_free, seed 2: 22 N out of the grasp, beyond the bound: the forearm is pulled out of both')
     error = estimate_error([run for trio in runs.values() for run in trio])
     joints, step = step_samples()
     samples = samples_to_adjust(joints, step)
@@ -365,29 +415,40 @@ def main():
         'tissue\'s give under the load, which no grip halves ("fixed holds: nothing to halve").',
         '"Regulator acts": its first command off the fixed grasp; until then the two runs are the',
         'same, sample for sample (one simulator, one seed), and the grip acts from the next sample.',
+        '"Displacement then": the forearm\'s displacement at the regulator\'s first command and at the',
+        'fixed grasp\'s first sliding sample: where it is already more than half the fixed grasp\'s',
+        'largest in the window, no grip acting from then on halves the window\'s largest. "Grip',
+        'moves it": the largest excess of the regulated displacement over the fixed one on samples',
+        'where neither grasp slides, until the bound / holdable.',
         '',
         f'Grip force: the least finger squeeze (true) [N], bound {bound.max_finger_force} N; the samples',
-        'above it, and of them those in a stretch that starts within 5 samples of a re-seat: the',
-        'simulator found no equilibrium for the pull and fell back to no wrench at all, so the',
-        'forearm sprang back into the grasp from where the pull had taken it and the next sample',
-        'applied the whole pull to it, wedged in fingers closed around where it had been. "Command',
+        'above it, and of them those in a stretch that starts within 5 samples of a re-seat (the',
+        'simulator\'s old fallback for a pull beyond what the grasp holds: no wrench at all, the',
+        'forearm put back into the grasp; the simulator now slides it on along the pull until it',
+        'leaves the grasp, docs/simulator.md, so none is expected; the column checks it). "Command',
         'on them": the smallest regulated command on the samples above the bound. "free at": the',
-        'forearm left the grasp (no equilibrium even without the person\'s wrench). "Slid on the',
+        'forearm left the grasp (it slid out past the fingers: the run ends there). "Slid on the',
         'skin": how far the pad that slid most moved over the skin (its skin anchor\'s moves, a',
         're-seat\'s jump left out), beside the displacement, which also holds the grasp\'s give.', '',
         '| profile | seed | peak |Fx|, |Fz| [N] | displacement fixed / regulated | regulator acts [s] '
+        '| fixed first slides [s] | displacement then: when it acts / fixed first slides '
+        '| grip moves it, until bound / holdable [mm] '
         '| until bound [s] '
         '| fixed slides in it | fixed / regulated | ratio | holdable [s] | fixed slides in it '
         '| fixed / regulated | ratio | grip force max fixed / regulated | samples > bound fixed / regulated '
         '(after a re-seat) | command on them | re-seats fixed / regulated | command max '
         '| slipping samples fixed / regulated | slid on the skin fixed / regulated, until bound / whole run [mm] |',
-        '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|',
+        '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|',
     ]
     for r in rows:
         lines.append(
             f"| {r['profile']} | {r['seed']} | {r['peak'][0]:.1f}, {r['peak'][1]:.1f} | "
             f"{r['fixed']:.2f}{freed(r['freed_fixed'])} / {r['regulated']:.2f}{freed(r['freed_regulated'])} | "
             + ('never' if r['acts'] is None else f"{r['acts']:.2f}") + ' | ' +
+            ('never' if r['first_slide'] is None else f"{r['first_slide']:.2f}") + ' | ' +
+            ('' if r['moved_acts'] is None else f"{r['moved_acts']:.2f}") + ' / ' +
+            ('' if r['moved_first_slide'] is None else f"{r['moved_first_slide']:.2f}") + ' | ' +
+            f"{r['grip_moved_until']:.2f} / {r['grip_moved_holdable']:.2f} | " +
             f"{r['until']:.2f} | {r['fixed_slides_until']} | {r['fixed_until']:.2f} / {r['regulated_until']:.2f} | "
             f"{ratio_cell(r, 'fixed_until', 'regulated_until', 'fixed_slides_until')} | "
             f"{r['holdable']:.2f} | {r['fixed_slides']} | {r['fixed_holdable']:.2f} / {r['regulated_holdable']:.2f} | "
