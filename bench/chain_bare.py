@@ -15,6 +15,7 @@ import time
 import rclpy
 import serial
 from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -63,7 +64,7 @@ def main(argv=None) -> int:
     node = reader(rest[0]) if role == 'reader' else relay(*RELAYS[role])
     try:
         rclpy.spin(node)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):   # Ctrl-C, as rclpy's handler reports it
         pass
     finally:
         node.destroy_node()

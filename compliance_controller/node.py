@@ -25,6 +25,7 @@ from msg_conventions.ros import (
     declare_parameters,
     declare_with_descriptor,
     run_node,
+    sample_queue_qos,
 )
 from msg_conventions.wire import VectorsWriter, WireError, decode_vectors
 
@@ -103,7 +104,7 @@ class ComplianceControllerNode(Node):
         self.twist_wire = VectorsWriter(self.frame_id, 6)
         self.publisher = self.create_publisher(TwistStamped, names.TWIST_CMD, contract_qos())
         self.subscription = self.create_subscription(
-            WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, contract_qos(), raw=True)
+            WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, sample_queue_qos(), raw=True)
         # Resolved once here: in gripper_pipeline the subscription's handle gives way to a direct call.
         self.watched_topics = (self.subscription.topic_name, self.publisher.topic_name)
         self.create_service(SetBool, '~/enable', self.on_enable)

@@ -25,6 +25,7 @@ from msg_conventions.ros import (
     ns_to_stamp,
     pose_msg,
     run_node,
+    sample_queue_qos,
     sensor_qos_overrides,
 )
 from msg_conventions.wire import JointStateData, JointStateWriter, VectorsWriter, WireError, decode_joint_state
@@ -96,11 +97,11 @@ class ForceEstimatorNode(Node):
             # joint_states and both actuator topics of one sample carry the same stamp.
             self.pairer = StampPairer((names.JOINT_STATES, names.ACTUATOR_CURRENT, names.ACTUATOR_PWM))
             for topic in self.pairer.streams:
-                self.create_subscription(JointState, topic, partial(self.on_part, topic), contract_qos(),
+                self.create_subscription(JointState, topic, partial(self.on_part, topic), sample_queue_qos(),
                                          qos_overriding_options=sensor_qos_overrides(), raw=True)
         else:
             self.pairer = None
-            self.create_subscription(JointState, names.JOINT_STATES, self.on_joint_state, contract_qos(),
+            self.create_subscription(JointState, names.JOINT_STATES, self.on_joint_state, sample_queue_qos(),
                                      qos_overriding_options=sensor_qos_overrides(), raw=True)
         self.create_service(Trigger, '~/tare', self.on_tare)
         self.health = Health(self, 'estimation', param('diagnostics_period'), self.report)

@@ -32,6 +32,12 @@ WRENCH_UNITS = {'force_x': 'N', 'force_z': 'N', 'torque_z': 'N·m'}
 # their QoS objects from it).
 QOS_DEPTH = 10
 
+# The queue of a subscription to a per-sample topic (joint_states, interaction_wrench): the
+# samples the controller's max_input_age (0.1 s) spans at the fastest device (500 Hz). A
+# consumer held up for that long (a 2-core machine under load) then loses nothing that
+# reached it; a sample older than that the controller refuses anyway.
+SAMPLE_QUEUE_DEPTH = 50
+
 # Levels of diagnostic_msgs/DiagnosticStatus.
 OK, WARN, ERROR = 0, 1, 2
 

@@ -26,6 +26,14 @@ def contract_qos() -> QoSProfile:
     )
 
 
+def sample_queue_qos() -> QoSProfile:
+    """A subscription to a per-sample topic: the contract's QoS with a queue of
+    SAMPLE_QUEUE_DEPTH; it matches the same publishers."""
+    qos = contract_qos()
+    qos.depth = names.SAMPLE_QUEUE_DEPTH
+    return qos
+
+
 def sensor_qos_overrides() -> QoSOverridingOptions:
     """The standard parameter overrides (reliability, history, depth) for the sensor topics'
     endpoints, e.g. `-p qos_overrides./gripper/joint_states.subscription.reliability:=best_effort`
