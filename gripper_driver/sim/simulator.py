@@ -167,6 +167,7 @@ class GraspSimulator:
         self.torque_limit = np.full(description.n_fingers, self.config.servo.torque_limit)
         self.pad_anchors = None          # skin friction starts once the grasp has settled
         self.slipping = False
+        self.lost = None                 # why the grasp was lost, once the forearm left it
         self._previous_wrench = np.zeros(3)
         self._state_before = None
         self._reconfiguring = False
@@ -200,6 +201,7 @@ class GraspSimulator:
     def grip(self, closed: bool):
         """Close (True) or open (False) the simulated grasp from the next step on."""
         self.closed = bool(closed)
+        self.lost = None                 # a new grasp
         self._state_before = None
         self._reconfiguring = True
         self.pad_anchors = None          # the pads leave or find the skin: no friction meanwhile
@@ -235,6 +237,8 @@ class GraspSimulator:
         dt = 1.0 / self.rate_hz if self.last_t is None else t - self.last_t
         if not (math.isfinite(t) and dt > 0):
             raise ValueError(f'time must increase: step({t}) after step({self.last_t})')
+        if self.lost:
+            raise SimulationError(self.lost)
         wrench = self.profile.sample(t) if human_wrench is None else np.asarray(human_wrench, float)
         if wrench.shape != (3,) or not np.isfinite(wrench).all():
             raise ValueError(f'human_wrench must be 3 finite numbers [Fx, Fz, Tz], got {human_wrench!r}')
@@ -290,17 +294,22 @@ class GraspSimulator:
         """(state, evaluation) of a sample whose wrench no equilibrium holds: the limb moves on
         from where it is, along the force the grasp does not hold, against the person's arm
         (its viscous damping ARM_DAMPING: the net force on the limb is its speed times that),
-        every sliding pad at its friction cone. A limb that no pad touches any more has left
-        the grasp: SimulationError."""
+        every sliding pad at its friction cone. A limb that no pad touches any more, out past
+        the fingers, has left the grasp: SimulationError, and so is every later step until
+        `grip` grasps again."""
         attempt = self._attempt(previous, wrench, bias, dt, dynamics, pieces=(1, 2, 4, 8, 16),
                                 arm_damping=ARM_DAMPING)
         if attempt is None:
             out = (self.state[3 * self.n:] - self.rest_pose) * 1e3
-            raise SimulationError(f'{self.description.name}: no equilibrium even with the limb sliding '
-                                  f'(it is {out[0]:.1f} mm, {out[1]:.1f} mm out): the grasp is lost')
-        if not (attempt[1].pad_force > 0).any():
-            raise SimulationError(f'{self.description.name}: the forearm slid out of the grasp '
-                                  f'(no pad touches it): the grasp is lost')
+            self.lost = (f'{self.description.name}: no equilibrium even with the limb sliding (it is '
+                         f'{out[0]:.1f} mm, {out[1]:.1f} mm out): the grasp is lost')
+        elif not (attempt[1].pad_force > 0).any() and self._out_of_grasp(attempt[0]):
+            self.lost = (f'{self.description.name}: the forearm slid out of the grasp (no pad touches '
+                         f'it): the grasp is lost')
+        if self.lost:
+            # Every later step says so at once, until grip() makes a new grasp.
+            self.lost += f' (at t = {self.last_t + dt:.2f} s; grip() grasps again)' if self.last_t is not None else ''
+            raise SimulationError(self.lost)
         return attempt
 
     def _attempt(self, previous, wrench, bias, dt, dynamics, pieces=(1, 2, 4, 8), arm_damping=None):
@@ -338,6 +347,12 @@ class GraspSimulator:
                 self.anchors, self.theta_a_prev, self.theta_a_prev2, self.pad_anchors = (
                     None if a is None else a.copy() for a in saved)
         return None
+
+    def _out_of_grasp(self, state):
+        """The forearm has moved further from its rest grasp than its own half-thickness: out
+        past the fingers (a forearm the closing fingers have not reached yet is not)."""
+        out = state[3 * self.n:3 * self.n + 2] - self.rest_pose[:2]
+        return bool(np.hypot(*out) > self.limb.semi_z)
 
     def _slide_damping(self, arm_damping, dynamics):
         """Per state variable [N·m·s/rad at a joint, N·s/m, N·m·s/rad on the limb]: the arm's on

@@ -66,7 +66,8 @@ def test_ideal_pads_are_frictionless():
 def ramp_pull(seed, peak=25.0):
     """The fixed grasp of person `seed` against a pull out of the grasp (+Z) growing
     steadily from 0 to `peak` N over 4 s: (limb z [m], true Fz on the gripper, pull, slipping)
-    per sample, up to the sample at which the grasp is lost (then `lost` is its time)."""
+    per sample, up to the sample at which the grasp is lost (then `lost` is its time), and
+    the simulator."""
     sim = GraspSimulator(FOUR, 'hold', seed, Realism.full(), duration=6.0, rate_hz=RATE)
     z, held, pulls, slipping, lost = [], [], [], [], None
     for k in range(int(6.0 * RATE)):
@@ -80,7 +81,7 @@ def ramp_pull(seed, peak=25.0):
         held.append(sample.true_wrench[1])
         pulls.append(pull)
         slipping.append(sim.slipping)
-    return np.array(z), np.array(held), np.array(pulls), np.array(slipping), lost
+    return np.array(z), np.array(held), np.array(pulls), np.array(slipping), lost, sim
 
 
 @pytest.mark.parametrize('seed', [1, 11])
@@ -91,7 +92,7 @@ def test_a_pull_beyond_the_grasp_carries_the_forearm_out_never_back_in(seed):
     equilibrium holds are `slipping` with the gripper holding less than the pull, and the
     grasp is lost (SimulationError) once the pull passes the most it held, not a forearm
     put back into the grasp to be pulled out again."""
-    z, held, pulls, slipping, lost = ramp_pull(seed)
+    z, held, pulls, slipping, lost, _ = ramp_pull(seed)
     assert np.diff(z).min() >= -1e-6, f'the forearm jumped {-np.diff(z).min() * 1e3:.1f} mm back in'
     assert lost is not None and pulls[-1] > held.max()
     assert slipping.any() and (held[slipping] < pulls[slipping]).all()
@@ -116,3 +117,24 @@ def test_grip_torque_sets_the_squeeze_and_refuses_nonsense():
         with pytest.raises(ValueError, match='torque limit'):
             sim.set_grip_torque(bad)
     np.testing.assert_allclose(sim.torque_limit, [0.2, 0.25, 0.25, 0.2])
+
+
+def test_a_lost_grasp_stays_lost_until_the_gripper_grasps_again():
+    """Once the forearm has left the grasp, every step says so at once (no new attempt to find
+    a grasp that is not there, even with the pull gone); opening and closing the gripper
+    (`grip`) grasps the forearm again, back at its rest pose."""
+    _, _, _, _, lost, sim = ramp_pull(1)
+    assert lost is not None
+    iterations = sim.iterations
+    with pytest.raises(SimulationError, match='grasp is lost'):
+        sim.step(lost + 0.01, human_wrench=(0.0, 0.0, 0.0))
+    assert sim.iterations == iterations          # not one Newton iteration spent on it
+    sim.grip(False)
+    t = lost + 0.02
+    for k in range(60):
+        sim.step(t + k / RATE)
+    sim.grip(True)
+    for k in range(60, 160):
+        sample = sim.step(t + k / RATE)
+    assert (sim.last_evaluation.pad_force.sum(-1) > 0).all()
+    assert np.linalg.norm(sample.limb_displacement[:2]) < 0.001
