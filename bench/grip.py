@@ -152,6 +152,7 @@ def compare(profile, seed):
         moved_first_slide=at(fixed, first_slide[0]) if len(first_slide) else None,
         grip_moved_until=grip_moved(fixed, regulated, until),
         grip_moved_holdable=grip_moved(fixed, regulated, holdable),
+        **after_bound(regulated, at_bound, until, holdable),
         fixed_until=size(fixed, until), regulated_until=size(regulated, until),
         holdable=holdable / RATE, fixed_holdable=size(fixed, holdable), regulated_holdable=size(regulated, holdable),
         fixed_slides=int(fixed['slipping'][:holdable].sum()),
@@ -167,6 +168,19 @@ def compare(profile, seed):
         slid_regulated_until=regulated['slid'][:until][-1] * 1e3 if until else 0.0,
         freed_fixed=fixed['freed'], freed_regulated=regulated['freed'])
     return row, fixed, regulated, at_bound
+
+
+def after_bound(regulated, at_bound, until, holdable):
+    """From the regulated grip's first reaching the bound to the holdable window's end: how far
+    its command fell back (the grip given back under the load) and its true grip force
+    against the grasp held at the bound from the start, over those samples (medians)."""
+    end = min(holdable, len(regulated['command']), len(at_bound['squeeze']))
+    if until >= end:
+        return dict(given_back=0.0, grip_after=None, grip_held=None)
+    command = regulated['command'][until:end].max(1)
+    return dict(given_back=float(command[0] - command.min()),
+                grip_after=float(np.median(regulated['squeeze'][until:end].min(1))),
+                grip_held=float(np.median(at_bound['squeeze'][until:end].min(1))))
 
 
 def grip_moved(fixed, regulated, n):
@@ -369,6 +383,10 @@ def failed_ratio(r, fixed_key, regulated_key) -> str:
     if why is None:   # the grip acted in time and the forearm still went on
         why = (f"{r['moved_acts']:.2f} mm when the regulator first acts, at {r['acts']:.2f} s, the bound reached at "
                f"{r['until']:.2f} s, and the regulated forearm went on to {r[regulated_key]:.2f} mm")
+        if r['grip_after'] is not None:
+            why += (f"; from the bound to the window's end the command fell back by {r['given_back']:.3f} and the "
+                    f"true grip force was {r['grip_after']:.2f} N (median) against {r['grip_held']:.2f} N of the "
+                    f"grasp held at the bound from the start")
     return f"{run_ratio(r, fixed_key, regulated_key)} ({why})"
 
 

@@ -188,9 +188,11 @@ def main():
         'friction off, z is right to 0.06 mm on twist). pull_free, where the pads slide on the',
         'skin at their friction cone, is its worst case. A forest scored the paper\'s way',
         '(samples shuffled into folds) reaches the paper\'s range; held out by person or by',
-        'profile, as an estimate must work in use, it is worse than the analytical fit: three',
-        'to seven times in x and the yaw, about the same in z (a little better on four profiles,',
-        'far worse on push_z). The analytical estimate is the default; no learned one ships.',
+        'profile, as an estimate must work in use, it is worse than the analytical fit: four to',
+        'seven times in x and the yaw overall, three times in z (held out by profile it is better',
+        'in z on five profiles and far worse on pull_free). The analytical estimate is the',
+        'default; no learned one ships. A pull_free run whose forearm is pulled out of the grasp',
+        'ends there in the simulator and is left out (listed above).',
     ]
     write_results('limb_pose', "The forearm's pose in the grasp against the simulator's truth "
                   '(Liarokapis & Dollar 2016, Table I)',
