@@ -199,7 +199,8 @@ class GraspSimulator:
 
     # ---------------------------------------------------------------- commands
     def grip(self, closed: bool):
-        """Close (True) or open (False) the simulated grasp from the next step on."""
+        """Close (True) or open (False) the simulated grasp from the next step on (a new grasp: a
+        grasp lost before is forgotten)."""
         self.closed = bool(closed)
         self.lost = None                 # a new grasp
         self._state_before = None
