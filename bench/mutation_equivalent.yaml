@@ -225,3 +225,17 @@ grip_controller.regulator.xǁGripRegulatorǁupdate__mutmut_85:
   line: "at_most = np.where(squeeze > 0, np.asarray(normal, ) * limit / squeeze, 0.0)"
   reason: >-
     Multiplied by the float limit, a normal force of ints or floats gives the same floats.
+gripper_driver.sim.simulator.xǁGraspSimulatorǁ__init____mutmut_164:
+  line: "self._update_memory(self.state, 1.01, first=True)"
+  reason: >-
+    With first=True the period enters only the servo speed, which that call does not
+    return (it returns 0.0) and __init__ does not keep: the memory it sets is the same.
+gripper_driver.sim.simulator.xǁGraspSimulatorǁ_update_memory__mutmut_41:
+  line: "return 1.0 if first else speed"
+  reason: >-
+    The only call with first=True is __init__'s, which discards the return value.
+gripper_driver.sim.simulator.xǁGraspSimulatorǁ_out_of_grasp__mutmut_11:
+  line: "return bool(np.hypot(*out) >= self.limb.semi_z)"
+  reason: >-
+    The forearm's distance from its rest grasp is a solver's continuous output: it equals
+    its half-thickness exactly on no sample, so > and >= decide alike.

@@ -231,6 +231,11 @@ def test_the_first_step_is_one_sample_period_like_any_other():
     np.testing.assert_allclose(pushed_first.true_wrench, pushed_later.true_wrench, rtol=0, atol=1e-9)
 
 
+def test_a_sample_is_stamped_with_its_time():
+    sim = GraspSimulator(FOUR, 'hold', seed=2)
+    assert [sim.step(k / RATE).stamp_ns for k in range(3)] == [round(k / RATE * 1e9) for k in range(3)]
+
+
 def test_the_default_profile_is_hold():
     default, hold = GraspSimulator(FOUR, seed=4), GraspSimulator(FOUR, 'hold', seed=4)
     assert default.profile.name == 'hold'

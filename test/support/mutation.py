@@ -39,10 +39,11 @@ TESTS_FOR_MODULE = {
         f'{SIM}test_equilibrium_of_every_body_in_the_compliant_gripper[full]',
         f'{SIM}test_equilibrium_and_five_bar_of_the_rigid_gripper[push_x]',
         f'{SIM}test_realism', f'{SIM}test_the_default_profile_is_hold', f'{SIM}test_the_first_step',
+        f'{SIM}test_a_sample_is_stamped',
         f'{SIM}test_grip', f'{SIM}test_gripper_offset', f'{SIM}test_a_push',
         f'{SIM}test_bad_step', f'{SIM}test_the_servo_dynamics', f'{SIM}test_with_servo_dynamics',
         *(f'test/driver/test_sim_slip.py::test_{name}' for name in (
-            'a_pull_beyond_the_grasp', 'a_lost_grasp', 'grip_torque'))],
+            'a_pull_free_slides', 'a_pull_beyond_the_grasp', 'a_lost_grasp', 'grip_torque'))],
     'compliance_controller': ['test/controller/test_controller_law.py', 'test/controller/test_controller_deadband.py',
                               'test/controller/test_controller_safety.py'],
     'grip_controller.regulator': ['test/controller/test_grip_regulator.py'],
