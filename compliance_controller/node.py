@@ -184,30 +184,34 @@ class ComplianceControllerNode(Node):
             # judged as a wrench with no finite component: rejected, and a stop if running
             self.health.log_first('undecodable_wrench', f'an interaction_wrench that cannot be read: {exc}')
             stamp_ns, frame_id, values = 0, self.supervisor.wrench_frame, (math.nan,) * 6
+        ros_ns = self.get_clock().now().nanoseconds
         command = self.supervisor.on_wrench(
-            values[:3], values[3:], frame_id, stamp_ns,
-            publisher_id(info), self.get_clock().now().nanoseconds, time.monotonic())
-        self.emit(command)
+            values[:3], values[3:], frame_id, stamp_ns, publisher_id(info), ros_ns, time.monotonic())
+        self.emit(command, ros_ns)
 
     def on_tick(self):
         self.publishers_seen = tuple(self.count_publishers(topic) for topic in self.watched_topics)
         self.supervisor.set_graph(*self.publishers_seen)
-        self.emit(self.supervisor.on_tick(self.get_clock().now().nanoseconds, time.monotonic()))
+        ros_ns = self.get_clock().now().nanoseconds
+        self.emit(self.supervisor.on_tick(ros_ns, time.monotonic()), ros_ns)
 
     def on_enable(self, request, response):
+        ros_ns = self.get_clock().now().nanoseconds
         response.success, response.message, command = self.supervisor.set_enabled(
             bool(request.data), time.monotonic())
         if response.success:
             self.get_logger().info(f'~/enable {request.data}: {response.message}')
         else:
             self.get_logger().warning(f'~/enable {request.data}: {response.message}')
-        self.emit(command)
+        self.emit(command, ros_ns)
         return response
 
-    def emit(self, command):
-        """Publish a command, log what the supervisor found, report a change of state at once."""
+    def emit(self, command, ros_ns: int):
+        """Publish a command, log what the supervisor found, report a change of state at once.
+        A command of the node's own (a ramp, a zero) is stamped `ros_ns`, the node's clock read
+        with the monotonic time it was computed for: its stamps step as its speeds do."""
         if command is not None:
-            stamp_ns = self.get_clock().now().nanoseconds if command.stamp_ns is None else command.stamp_ns
+            stamp_ns = ros_ns if command.stamp_ns is None else command.stamp_ns
             self.publisher.publish(self.twist_wire.encode(stamp_ns, command.twist))
             self.published += 1
         sv = self.supervisor

@@ -102,7 +102,8 @@ class SafetyLimits:
 
 @dataclass
 class Command:
-    """A twist to publish. stamp_ns None: stamp it with the node's clock now."""
+    """A twist to publish. stamp_ns None: the node stamps it with its clock as read for the
+    monotonic time the command was computed at (a ramp's stamps step as its speeds)."""
 
     twist: np.ndarray
     stamp_ns: int | None = None

@@ -216,8 +216,8 @@ def check_stop_ramp(ramp):
     stamps = np.array([stamp_to_ns(m.header.stamp) for m in ramp]) * 1e-9
     assert speeds[-1] == 0.0
     if len(speeds) > 1:
-        # The speed is computed at the tick's monotonic time, the stamp read just after it:
-        # allow 1 ms of that between them.
+        # The speed is computed at the tick's monotonic time, the stamp is the node's clock
+        # read just before it (microseconds apart; 1 ms allowed for a preemption between).
         assert np.all(-np.diff(speeds) <= STOP_LINEAR_DECEL * (np.diff(stamps) + 1e-3))
 
 
