@@ -47,9 +47,8 @@ import numpy as np
 from msg_conventions.stamps import stamp_to_ns
 from phri_tools.latency import match_lines, wire_ns
 
-from .common import write_timed_results
+from .common import REPO, write_timed_results
 
-REPO = Path(__file__).resolve().parent.parent
 BAUD = 500000                  # taislab_v8's
 NODE_MODULES = ('gripper_driver.node', 'force_estimator.node', 'compliance_controller.node')
 PIPELINE_MODULE = 'phri_tools.pipeline'
