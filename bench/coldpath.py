@@ -122,7 +122,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         pipeline = PipelineInProcess(Path(tmp))
         try:
-            published = pipeline.controller.published
+            published, handed = pipeline.controller.published, pipeline.next
             rows = []
             for name, call in (('the pipeline: one line, driver -> estimator -> controller', pipeline.line),
                                ('control: 100 small numpy operations', numpy_control)):
@@ -133,10 +133,9 @@ def main(argv=None) -> int:
                             f'{gap:g} ms, {"spinning" if spin else "sleeping"}'
                         rows.append(f'| {name} | {between} | {median:.0f} | {low:.0f} |')
                         print(rows[-1], flush=True)
-            twists = pipeline.controller.published - published
+            twists, lines = pipeline.controller.published - published, pipeline.next - handed
         finally:
             pipeline.close()
-    lines = 5 * max(args.lines // BLOCK, 1) * BLOCK      # five rows of the pipeline
     text = [
         __doc__.split('\n\n', 2)[2].rsplit('\n\nWrites', 1)[0], '',
         f'{twists} twists came from the {lines} lines handed to the pipeline (one per line).', '',
