@@ -30,8 +30,10 @@ import numpy as np
 
 from force_estimator.analytical import AnalyticalModel
 from force_estimator.contact import ContactForces
+from force_estimator.limb_pose import LimbPose
 from grip_controller.regulator import GripRegulator, GripTable
 from gripper_driver.sim import GraspSimulator, Profile, Realism, SimulationError
+from gripper_driver.sim.simulator import PASSIVE_FRICTION
 from gripper_driver.sim_backend import SIM_TORQUE_PER_DUTY
 from gripper_model.description import load_description
 
@@ -54,12 +56,13 @@ def closed_loop(profile: str, seed: int, regulate: bool, duration=DURATION, wren
     `fixed_at`."""
     sim = GraspSimulator(GRIPPER, profile, seed, Realism.full(), duration=duration, rate_hz=RATE)
     contacts = ContactForces(AnalyticalModel(GRIPPER))
+    pose = LimbPose(contacts.model)
     comfort = GRIPPER.comfort
     regulator = GripRegulator(GRIPPER.n_fingers, GripTable(), comfort, FLOOR)
     regulator.command[:] = fixed_at
     sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.command)
     out = dict(displacement=[], command=[], squeeze=[], estimated=[], slipping=[], reseated=[], at_bound=[],
-               slid=[])
+               slid=[], true_wrench=[], wrench=[], pose=[], shear_moment=[])
     freed = None
     anchors, slid = None, np.zeros((GRIPPER.n_fingers, 2))
     limit = regulator.table.force_limit(comfort)
@@ -73,6 +76,12 @@ def closed_loop(profile: str, seed: int, regulate: bool, duration=DURATION, wren
             break
         out['displacement'].append(s.limb_displacement)
         out['squeeze'].append(sim.last_evaluation.pad_force.sum(-1))
+        # What the joints can show of the load: the analytical wrench and the forearm's pose
+        # from them, beside the truth; a pad's shear acts on its joint with w/2 of moment arm.
+        out['true_wrench'].append(s.true_wrench)
+        out['wrench'].append(contacts.model.wrench(s.joints))
+        out['pose'].append(pose.step(s.joints))
+        out['shear_moment'].append(np.abs(sim.last_evaluation.pad_tangential).max() * GRIPPER.geometry.w / 2)
         out['slipping'].append(s.slipping)
         out['reseated'].append(reseated(sim, s, person))
         # How far each pad slid on the skin: its skin anchor's moves while it slides (a
@@ -155,6 +164,9 @@ def compare(profile, seed):
         **after_bound(regulated, at_bound, until, holdable),
         fixed_until=size(fixed, until), regulated_until=size(regulated, until),
         holdable=holdable / RATE, fixed_holdable=size(fixed, holdable), regulated_holdable=size(regulated, holdable),
+        # The most any grip within the bound holds: the grasp at the bound from the start.
+        held_until=size(at_bound, until), held_holdable=size(at_bound, holdable),
+        **before_slide(fixed, first_slide),
         fixed_slides=int(fixed['slipping'][:holdable].sum()),
         fixed_slides_until=int(fixed['slipping'][:until].sum()),
         grip_fixed=grip(fixed).max(), grip_regulated=grip(regulated).max(),
@@ -168,6 +180,22 @@ def compare(profile, seed):
         slid_regulated_until=regulated['slid'][:until][-1] * 1e3 if until else 0.0,
         freed_fixed=fixed['freed'], freed_regulated=regulated['freed'])
     return row, fixed, regulated, at_bound
+
+
+def before_slide(fixed, first_slide, reference=10):
+    """What the joints show of the load on the fixed grasp's last sample before its first slide:
+    the person's pull through the grasp (true |Fx, Fz| [N]) against the change of the
+    analytical wrench from its grasp (the first `reference` samples, as the estimator tares),
+    the largest pad shear's moment at its joint [mN·m] against the passive joints' Coulomb
+    friction, and the forearm's displacement, true and estimated from the joints [mm]."""
+    if not len(first_slide) or first_slide[0] <= reference:
+        return dict(pull=None)
+    k = first_slide[0] - 1
+    change = fixed['wrench'][k, :2] - fixed['wrench'][:reference, :2].mean(0)
+    return dict(pull=float(np.linalg.norm(fixed['true_wrench'][k, :2])), seen=float(np.linalg.norm(change)),
+                shear_moment=float(fixed['shear_moment'][k] * 1e3),
+                moved_true=float(np.linalg.norm(fixed['displacement'][k, :2]) * 1e3),
+                moved_seen=float(np.linalg.norm(fixed['pose'][k, :2]) * 1e3))
 
 
 def after_bound(regulated, at_bound, until, holdable):
@@ -325,10 +353,12 @@ def freed(value) -> str:
 
 
 WINDOWS = (
-    # name, window length key, fixed / regulated displacement keys, the fixed grasp's sliding samples in it
-    ('until the comfort bound is reached', 'until', 'fixed_until', 'regulated_until', 'fixed_slides_until'),
+    # name, window length key, fixed / regulated / held-at-bound displacement keys, the fixed
+    # grasp's sliding samples in it
+    ('until the comfort bound is reached', 'until', 'fixed_until', 'regulated_until', 'held_until',
+     'fixed_slides_until'),
     ('until the load exceeds what the bound holds', 'holdable', 'fixed_holdable', 'regulated_holdable',
-     'fixed_slides'),
+     'held_holdable', 'fixed_slides'),
 )
 
 
@@ -341,15 +371,30 @@ def ratio_cell(r, fixed_key, regulated_key, slides_key) -> str:
 def must_hold(rows) -> list[str]:
     """The must-hold per window, over the runs where the fixed grasp slides in it."""
     out = []
-    for name, _, fixed_key, regulated_key, slides_key in WINDOWS:
+    for name, _, fixed_key, regulated_key, held_key, slides_key in WINDOWS:
         applies = [r for r in rows if r[slides_key] > 0]
         held = [r for r in applies if r[regulated_key] <= 0.5 * r[fixed_key]]
         failed = [r for r in applies if r not in held]
+        beyond = [r for r in failed if r[held_key] > 0.5 * r[fixed_key]]
         spare = [r for r in rows if r[slides_key] == 0]
         out.append(f'- {name}: at most half on {len(held)} of the {len(applies)} runs where the fixed grasp '
                    f'slides in the window ({", ".join(run_ratio(r, fixed_key, regulated_key) for r in held)}); '
                    f'not on {"; ".join(failed_ratio(r, fixed_key, regulated_key) for r in failed) or "none"}. '
+                   f'Of those, no grip within the bound halves {len(beyond)}: the grasp held at the bound from '
+                   f'the start displaces more than half the fixed one\'s '
+                   f'({", ".join(run_ratio(r, fixed_key, held_key) for r in beyond) or "none"}). '
                    f'The fixed grasp does not slide in it on the other {len(spare)}: nothing to halve.')
+    return out
+
+
+def joints_before_slide(rows) -> list[str]:
+    """What the joints showed of the pull just before the fixed grasp's first slide."""
+    out = []
+    for r in rows:
+        if r['profile'] != 'pull_free' or r['pull'] is None:
+            continue
+        out.append(f"| {r['seed']} | {r['first_slide']:.2f} | {r['pull']:.1f} | {r['seen']:.2f} | "
+                   f"{r['shear_moment']:.1f} | {r['moved_true']:.2f} / {r['moved_seen']:.2f} |")
     return out
 
 
@@ -437,7 +482,10 @@ def main():
         'fixed grasp\'s first sliding sample: where it is already more than half the fixed grasp\'s',
         'largest in the window, no grip acting from then on halves the window\'s largest. "Grip',
         'moves it": the largest excess of the regulated displacement over the fixed one on samples',
-        'where neither grasp slides, until the bound / holdable.',
+        'where neither grasp slides, until the bound / holdable. "Held at bound": the grasp held at',
+        'the goal PWM bound from the start, the most any grip within the bound holds: where it',
+        'displaces more than half the fixed grasp\'s largest in the window, no grip within the bound',
+        'halves it, regulated or not.',
         '',
         f'Grip force: the least finger squeeze (true) [N], bound {bound.max_finger_force} N; the samples',
         'above it, and of them those in a stretch that starts within 5 samples of a re-seat (the',
@@ -452,8 +500,8 @@ def main():
         '| fixed first slides [s] | displacement then: when it acts / fixed first slides '
         '| grip moves it, until bound / holdable [mm] '
         '| until bound [s] '
-        '| fixed slides in it | fixed / regulated | ratio | holdable [s] | fixed slides in it '
-        '| fixed / regulated | ratio | grip force max fixed / regulated | samples > bound fixed / regulated '
+        '| fixed slides in it | fixed / regulated / held at bound | ratio | holdable [s] | fixed slides in it '
+        '| fixed / regulated / held at bound | ratio | grip force max fixed / regulated | samples > bound fixed / regulated '
         '(after a re-seat) | command on them | re-seats fixed / regulated | command max '
         '| slipping samples fixed / regulated | slid on the skin fixed / regulated, until bound / whole run [mm] |',
         '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|',
@@ -467,9 +515,11 @@ def main():
             ('' if r['moved_acts'] is None else f"{r['moved_acts']:.2f}") + ' / ' +
             ('' if r['moved_first_slide'] is None else f"{r['moved_first_slide']:.2f}") + ' | ' +
             f"{r['grip_moved_until']:.2f} / {r['grip_moved_holdable']:.2f} | " +
-            f"{r['until']:.2f} | {r['fixed_slides_until']} | {r['fixed_until']:.2f} / {r['regulated_until']:.2f} | "
+            f"{r['until']:.2f} | {r['fixed_slides_until']} | {r['fixed_until']:.2f} / {r['regulated_until']:.2f} / "
+            f"{r['held_until']:.2f} | "
             f"{ratio_cell(r, 'fixed_until', 'regulated_until', 'fixed_slides_until')} | "
-            f"{r['holdable']:.2f} | {r['fixed_slides']} | {r['fixed_holdable']:.2f} / {r['regulated_holdable']:.2f} | "
+            f"{r['holdable']:.2f} | {r['fixed_slides']} | {r['fixed_holdable']:.2f} / {r['regulated_holdable']:.2f} / "
+            f"{r['held_holdable']:.2f} | "
             f"{ratio_cell(r, 'fixed_holdable', 'regulated_holdable', 'fixed_slides')} | "
             f"{r['grip_fixed']:.2f} / {r['grip_regulated']:.2f} | "
             f"{r['over_fixed']} ({r['seated_fixed']}) / {r['over_regulated']} ({r['seated_regulated']}) | "
@@ -483,6 +533,16 @@ def main():
     lines += [
         '', 'With regulation the largest displacement at most half of the fixed grasp\'s:', '',
         *must_hold(rows),
+        '', 'What the joints show of the pull before the fixed grasp first slides (`pull_free`, its last',
+        'sample before the slide): the person\'s pull through the grasp (true), the change of the',
+        'analytical wrench from the grasp (what the joints show of it), the largest pad shear\'s moment',
+        f'at its joint (its moment arm w/2; the passive joints\' Coulomb friction is '
+        f'{PASSIVE_FRICTION.torque * 1e3:.0f} mN·m), and the',
+        'forearm\'s displacement, true and as the estimator\'s limb pose reads it from the joints:', '',
+        '| seed | fixed first slides [s] | pull [N] | wrench change seen [N] | largest pad shear at its joint '
+        '[mN·m] | displacement true / from the joints [mm] |',
+        '|---|---|---|---|---|---|',
+        *joints_before_slide(rows),
         '', 'The grip force never above the bound:', '',
         f'- the command never exceeds the goal PWM bound: largest {max(r["command"] for r in rows):.3f} '
         f'(bound {bound.max_grip_pwm}).',
