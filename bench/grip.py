@@ -501,8 +501,9 @@ def main():
         '| grip moves it, until bound / holdable [mm] '
         '| until bound [s] '
         '| fixed slides in it | fixed / regulated / held at bound | ratio | holdable [s] | fixed slides in it '
-        '| fixed / regulated / held at bound | ratio | grip force max fixed / regulated | samples > bound fixed / regulated '
-        '(after a re-seat) | command on them | re-seats fixed / regulated | command max '
+        '| fixed / regulated / held at bound | ratio | grip force max fixed / regulated '
+        '| samples > bound fixed / regulated (after a re-seat) | command on them '
+        '| re-seats fixed / regulated | command max '
         '| slipping samples fixed / regulated | slid on the skin fixed / regulated, until bound / whole run [mm] |',
         '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|',
     ]
