@@ -141,11 +141,14 @@ def test_loop_through_the_node_over_topics_settles_within_the_derived_time_and_b
             assert future.result().success, future.result().message
             sim.pull()
             assert tn.wait_until(lambda: bool(sim.rows) and sim.rows[-1][0] > run_for, run_for + 30.0)
+            # The log of the run, before the wrenches stop: once they do, the controller's
+            # input timeout rightly stops it if leaving the test takes longer than that.
+            log_of_run = proc.text()
             sim.timer.cancel()
             h = np.array(sim.rows)
             # The bound for the delay this run really had (a loaded machine delays more).
             delay = max(sim.twist_ages) + max(sim.intervals)
             settle, error_bound = bounds(delay)
         assert proc.stop() == 0, proc.text()
-    assert 'stop (' not in proc.text()   # no safety stop on the way
+    assert 'stop (' not in log_of_run, log_of_run   # no safety stop on the way
     check_settled(h[:, 0], h[:, 1], h[:, 2], h[:, 3:5], h[:, 5:], settle, error_bound)
