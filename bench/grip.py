@@ -43,10 +43,10 @@ GRIPPER = load_description('taislab_4f_compliant')
 FLOOR = 0.28
 RATE = 100.0
 DURATION = 12.0
-# Seeds 1-10 of the pull out of the grasp, 1-4 of each guidance profile: every seed run,
-# none picked (seed 6 is the plot, as before).
-RUNS = [('pull_free', seed) for seed in range(1, 11)] + [
-    (profile, seed) for profile in ('push_x', 'cross', 'circle') for seed in range(1, 5)]
+# Seeds 0-10 of the pull out of the grasp, 0-4 of each guidance profile (0 is the driver's
+# default sim_seed): every seed run, none picked (seed 6 is the plot, as before).
+RUNS = [('pull_free', seed) for seed in range(0, 11)] + [
+    (profile, seed) for profile in ('push_x', 'cross', 'circle') for seed in range(0, 5)]
 
 
 def closed_loop(profile: str, seed: int, regulate: bool, duration=DURATION, wrench=None, fixed_at=FLOOR):
