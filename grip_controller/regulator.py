@@ -27,6 +27,10 @@ pads: the load a grasp carries by friction shows in T_i only once the pads slide
   R × floor / command > tight: a ratio that rose because a slip stopped, with the load
   still there, does not open the grip.
 
+The grip changes as the finger that needs most asks, each finger closing by its share of
+the step, its squeeze against the most squeezed finger's (`closing_share`: a sideways push
+is met on the side it presses the limb into); opening is the same on every finger.
+
 The grip does not open below `floor` (the fixed grasp it started from: regulation adds
 grip under load and gives it back after) for Table 1, and never closes past the comfort
 bound of the gripper description: neither past its `max_grip_pwm` nor past the grip force
@@ -95,6 +99,18 @@ def ratio(normal, tangential, mu):
     return np.where(tangential > 0, r, np.inf)
 
 
+def closing_share(squeeze):
+    """Each finger's share (F,) of a closing step: its squeeze against the most squeezed
+    finger's. A person pushing the limb sideways presses it into the fingers on one side;
+    closing those pushes it back against the push, while closing the other side as much
+    pushes it further along (bench.grip: 1 mm further on a 6.7 N push with equal steps).
+    Under a pull out of the grasp every finger carries the load alike and all close
+    together; a finger off the limb (no squeeze) is not closed."""
+    squeeze = np.maximum(np.asarray(squeeze, dtype=float), 0.0)
+    most = squeeze.max()
+    return squeeze / most if most > 0 else np.ones_like(squeeze)
+
+
 def table_action(r, table: GripTable):
     """Table 1: the action (in steps, + closes) for each ratio."""
     r = np.asarray(r, dtype=float)
@@ -128,11 +144,9 @@ class GripRegulator:
         squeeze = np.asarray(squeeze, dtype=float)
         r = ratio(normal, tangential, t.mu)
         action = table_action(r, t)
-        # The grip is a force between opposing fingers: it changes on all of them together,
-        # as the finger that needs most asks (tightening one side alone would push the limb
-        # along with the person); opening needs every finger tight. The grip force is the
-        # squeeze every finger applies, the least of them: a finger's excess over it is the
-        # person pushing into that finger, not the grip.
+        # The grip changes as the finger that needs most asks; opening needs every finger
+        # tight. The grip force is the squeeze every finger applies, the least of them: a
+        # finger's excess over it is the person pushing into that finger, not the grip.
         grip = squeeze.min()
         limit = t.force_limit(c)
         action = np.full_like(action, action.max())
@@ -172,7 +186,10 @@ class GripRegulator:
             # the bound is on the force, and the limb is let slide out.
             change = np.minimum(change, self.command * (limit / grip - 1.0))
         low = 0.0 if grip > limit else self.floor
-        self.command = np.clip(self.command + change, low, c.max_grip_pwm)
+        target = np.clip(self.command + change, low, c.max_grip_pwm)
+        # Each finger closes by its share of the step the grip takes (opening is not shared)
+        shared = np.minimum(self.command + (target - self.command) * closing_share(squeeze), target)
+        self.command = np.where(target > self.command, shared, target)
         return self.command.copy()
 
     def run(self, normal, tangential, squeeze) -> np.ndarray:

@@ -25,12 +25,14 @@ def pull_out(t):
     return np.array([0.0, PULL * (0.5 - 0.5 * np.cos(2 * np.pi * phase)), 0.0])
 
 
-def closed_loop(table=GripTable(), duration=3.5, rereference_at=None):
+def closed_loop(table=GripTable(), duration=3.5, rereference_at=None, start_at=FLOOR, regulate=True):
     """Grip force (true), command, slipping per sample; `rereference_at`: the sample at which
-    the estimator takes its grasp reference again (what its ~/tare does)."""
+    the estimator takes its grasp reference again (what its ~/tare does); the grip starts at
+    `start_at` (and stays there unless `regulate`)."""
     sim = GraspSimulator(GRIPPER, 'hold', PERSON, Realism.full(), duration=duration, rate_hz=RATE)
     contacts = ContactForces(AnalyticalModel(GRIPPER))
     regulator = GripRegulator(GRIPPER.n_fingers, table, GRIPPER.comfort, FLOOR)
+    regulator.command[:] = start_at
     sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.command)
     grip, command, slipping = [], [], []
     for k in range(int(duration * RATE)):
@@ -39,34 +41,67 @@ def closed_loop(table=GripTable(), duration=3.5, rereference_at=None):
         slipping.append(sample.slipping)
         if k == rereference_at:
             contacts.rereference()
-        sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.update(*contacts.step(sample.joints)))
+        estimate = contacts.step(sample.joints)
+        if regulate:
+            sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.update(*estimate))
         command.append(regulator.command.max())
     return np.array(grip), np.array(command), np.array(slipping)
 
 
 def test_a_pull_out_never_squeezes_the_forearm_past_the_comfort_bound():
-    """The pull slides the fixed grasp: the regulator closes, to the bound's goal PWM, and
-    the true grip force (the least finger squeeze, simulator truth) stays within the
-    bound's 10 N on every sample, through the pull and after it. The forearm stays where
-    it slid (about 4 mm out): the contact forces, taken against the grasp reference, read
-    that as load, so the grip is given back only once the estimator takes its reference
-    again (its ~/tare, here at 2.6 s, the pull over)."""
+    """The pull slides the fixed grasp: the regulator closes, to the bound's goal PWM on the
+    finger that needs most, and the true grip force (the least finger squeeze, simulator
+    truth) stays within the bound's 10 N on every sample, through the pull and after it,
+    and after the estimator takes its reference again (its ~/tare, here at 2.6 s, the pull
+    over), when the grip is the fixed grasp again."""
     grip, command, slipping = closed_loop()
     assert slipping.any()                                   # the load needed more grip
     assert command.max() == GRIPPER.comfort.max_grip_pwm    # and got it, up to the bound
     assert grip.max() <= GRIPPER.comfort.max_finger_force, f'{grip.max():.2f} N'
-    assert command[-1] > FLOOR                              # the slid forearm reads as load
     grip, command, _ = closed_loop(rereference_at=int(2.6 * RATE))
     assert grip.max() <= GRIPPER.comfort.max_finger_force, f'{grip.max():.2f} N'
     assert command[-1] == FLOOR                              # given back after the tare
 
 
-def test_capping_the_command_alone_squeezes_this_forearm_past_the_bound():
-    """The same run with no force limit (only max_grip_pwm): the grip force passes 10 N,
-    which is what the test above guards against."""
-    class CommandCapOnly(GripTable):
-        def force_limit(self, comfort):
-            return np.inf
+def test_the_command_bound_alone_squeezes_this_forearm_past_the_force_bound():
+    """A grasp held at the goal PWM bound squeezes this forearm past 10 N through the same
+    pull: the bound on the command alone does not keep the force within the comfort bound,
+    which is why the regulator also holds the estimated grip force to its limit
+    (test_grip_regulator.py) and why the test above checks the force, not the command."""
+    held, _, _ = closed_loop(start_at=GRIPPER.comfort.max_grip_pwm, regulate=False)
+    assert held.max() > GRIPPER.comfort.max_finger_force
 
-    grip, _, _ = closed_loop(CommandCapOnly())
-    assert grip.max() > GRIPPER.comfort.max_finger_force
+
+def sideways(regulate: bool, fixed_at=FLOOR, run_for=6.0):
+    """The forearm's largest |x| [m] in the grasp under the simulator's sideways push (push_x,
+    seed 0, its 12 s profile as bench.grip runs it: 6.7 N at 4.75 s) over its first `run_for`
+    s, with the grip regulated or held at `fixed_at`, and the regulator's largest command."""
+    sim = GraspSimulator(GRIPPER, 'push_x', 0, Realism.full(), duration=12.0, rate_hz=RATE)
+    contacts = ContactForces(AnalyticalModel(GRIPPER))
+    regulator = GripRegulator(GRIPPER.n_fingers, GripTable(), GRIPPER.comfort, FLOOR)
+    regulator.command[:] = fixed_at
+    sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.command)
+    largest, command = 0.0, 0.0
+    for k in range(int(run_for * RATE)):
+        sample = sim.step(k / RATE)
+        largest = max(largest, abs(sample.limb_displacement[0]))
+        estimate = contacts.step(sample.joints)
+        if regulate:
+            sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.update(*estimate))
+        command = max(command, regulator.command.max())
+    return largest, command
+
+
+def test_closing_under_a_sideways_push_does_not_carry_the_forearm_along_it():
+    """The push asks for grip (Table 1), and the regulator closes. It closes the fingers the
+    forearm is pushed into most: closing the other side as much pushes the forearm further
+    along the push (equal steps: 2.06 -> 3.01 mm). A grip held at the fixed grasp or at the
+    bound gives the forearm's largest sideways displacement within 5 % of each other (2.06,
+    1.99 mm): a tighter grip hardly changes the give. So a grip that moves between them
+    should stay within twice that, 10 %, of the fixed grasp's."""
+    fixed, _ = sideways(regulate=False)
+    at_bound, _ = sideways(regulate=False, fixed_at=GRIPPER.comfort.max_grip_pwm)
+    regulated, command = sideways(regulate=True)
+    assert command > FLOOR                                 # it did close under the push
+    assert abs(at_bound - fixed) <= 0.05 * fixed
+    assert regulated <= 1.10 * fixed, f'{regulated * 1e3:.2f} mm regulated, {fixed * 1e3:.2f} mm fixed'

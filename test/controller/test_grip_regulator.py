@@ -15,6 +15,7 @@ from grip_controller.regulator import (
     GripRegulator,
     GripTable,
     RegulatorError,
+    closing_share,
     ratio,
     table_action,
 )
@@ -53,6 +54,22 @@ def test_the_finger_that_needs_most_moves_the_whole_grip():
     np.testing.assert_allclose(u, asked)
     u = reg.update(normal, [0.0, 0.9, 0.0, 0.0], squeeze)        # R = 1.11: loose, one step
     np.testing.assert_allclose(u, asked + TABLE.step)
+
+
+def test_a_closing_step_goes_to_each_finger_in_proportion_to_its_squeeze():
+    """The fingers the limb is pushed into close most: a loose grip (R = 1.11, one step) with
+    the squeeze 8, 8, 4, 2 N closes 1, 1, 1/2, 1/4 of the step; opening is not shared out; a
+    finger off the limb does not close, and with no squeeze at all every finger does."""
+    np.testing.assert_allclose(closing_share([8.0, 8.0, 4.0, 2.0]), [1.0, 1.0, 0.5, 0.25])
+    np.testing.assert_allclose(closing_share([0.0, 0.0, 0.0, 0.0]), [1.0] * 4)
+    np.testing.assert_allclose(closing_share([3.0, -1.0, 3.0, 0.0]), [1.0, 0.0, 1.0, 0.0])
+    np.testing.assert_allclose(closing_share([0.5, 0.25, 0.5, 0.5]), [1.0, 0.5, 1.0, 1.0])   # under 1 N too
+    reg = regulator()
+    u = reg.update(np.full(4, 2.0), np.full(4, 0.9), [8.0, 8.0, 4.0, 2.0])
+    np.testing.assert_allclose(u, FLOOR + TABLE.step * np.array([1.0, 1.0, 0.5, 0.25]))
+    reg.command[:] = 0.40
+    u = reg.update(np.full(4, 2.0), np.zeros(4), [8.0, 8.0, 4.0, 2.0])    # tight: open 2 steps
+    np.testing.assert_allclose(u, 0.40 - 2 * TABLE.step)
 
 
 def test_closing_to_the_cone_stops_where_the_squeeze_would_reach_the_bound():
@@ -114,10 +131,12 @@ def test_comfort_bound_caps_the_grip_and_the_limb_is_let_slide():
     reg.command[:] = 0.40          # ... at least a step
     u = reg.update(np.full(4, 2.0), np.full(4, 5.0), [LIMIT + 0.02, 12.0, 11.0, 10.5])
     np.testing.assert_allclose(u, 0.40 - TABLE.step)
-    # a person pushing into one finger (its squeeze alone above the bound) is not the grip
+    # a person pushing into fingers 1 and 4 (their squeeze alone above the bound) is not the
+    # grip: they close to what the cone asks, the others by their 5 / 12 share of that step
     reg = regulator()
     u = reg.update(np.full(4, 2.0), [0.0, 1.2, 0.0, 0.0], [12.0, 5.0, 5.0, 12.0])
-    np.testing.assert_allclose(u, FLOOR * TABLE.safety_factor / (0.5 * 2.0 / 1.2))
+    asked = FLOOR * TABLE.safety_factor / (0.5 * 2.0 / 1.2)
+    np.testing.assert_allclose(u, [asked, FLOOR + (asked - FLOOR) * 5 / 12, FLOOR + (asked - FLOOR) * 5 / 12, asked])
 
 
 def test_the_grip_opens_when_the_estimated_squeeze_exceeds_the_bound_below_the_fixed_grasp_if_need_be():
