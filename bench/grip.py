@@ -56,13 +56,12 @@ def closed_loop(profile: str, seed: int, regulate: bool, duration=DURATION, wren
     `fixed_at`."""
     sim = GraspSimulator(GRIPPER, profile, seed, Realism.full(), duration=duration, rate_hz=RATE)
     contacts = ContactForces(AnalyticalModel(GRIPPER))
-    pose = LimbPose(contacts.model)
     comfort = GRIPPER.comfort
     regulator = GripRegulator(GRIPPER.n_fingers, GripTable(), comfort, FLOOR)
     regulator.command[:] = fixed_at
     sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.command)
     out = dict(displacement=[], command=[], squeeze=[], estimated=[], slipping=[], reseated=[], at_bound=[],
-               slid=[], true_wrench=[], wrench=[], pose=[], shear_moment=[])
+               slid=[], joints=[], true_wrench=[], shear_moment=[])
     freed = None
     anchors, slid = None, np.zeros((GRIPPER.n_fingers, 2))
     limit = regulator.table.force_limit(comfort)
@@ -76,11 +75,10 @@ def closed_loop(profile: str, seed: int, regulate: bool, duration=DURATION, wren
             break
         out['displacement'].append(s.limb_displacement)
         out['squeeze'].append(sim.last_evaluation.pad_force.sum(-1))
-        # What the joints can show of the load: the analytical wrench and the forearm's pose
-        # from them, beside the truth; a pad's shear acts on its joint with w/2 of moment arm.
+        # What the joints can show of the load, beside the truth (before_slide); a pad's shear
+        # acts on its joint with w/2 of moment arm.
+        out['joints'].append(s.joints)
         out['true_wrench'].append(s.true_wrench)
-        out['wrench'].append(contacts.model.wrench(s.joints))
-        out['pose'].append(pose.step(s.joints))
         out['shear_moment'].append(np.abs(sim.last_evaluation.pad_tangential).max() * GRIPPER.geometry.w / 2)
         out['slipping'].append(s.slipping)
         out['reseated'].append(reseated(sim, s, person))
@@ -144,7 +142,6 @@ def compare(profile, seed):
     holdable = min(slides[0] if len(slides) else len(at_bound['slipping']), len(fixed['slipping']),
                    len(regulated['slipping']))
     size = lambda run, n=None: np.linalg.norm(run['displacement'][:n, :2], axis=1).max() * 1e3  # noqa: E731
-    at = lambda run, k: np.linalg.norm(run['displacement'][k, :2]) * 1e3  # noqa: E731
     first_slide = np.flatnonzero(fixed['slipping'])
     grip = lambda run: run['squeeze'].min(1)  # noqa: E731
     over_fixed, seated_fixed, _ = over_bound(fixed, bound.max_finger_force)
@@ -156,9 +153,9 @@ def compare(profile, seed):
         acts=acted[0] / RATE if len(acted) else None,
         # Both runs are the same up to the regulator's first command: how far the forearm had
         # gone by then, and by the fixed grasp's first sliding sample.
-        moved_acts=at(fixed, acted[0]) if len(acted) and acted[0] < len(fixed['displacement']) else None,
+        moved_acts=displacement_mm(fixed, acted[0]) if len(acted) and acted[0] < len(fixed['displacement']) else None,
         first_slide=first_slide[0] / RATE if len(first_slide) else None,
-        moved_first_slide=at(fixed, first_slide[0]) if len(first_slide) else None,
+        moved_first_slide=displacement_mm(fixed, first_slide[0]) if len(first_slide) else None,
         grip_moved_until=grip_moved(fixed, regulated, until),
         grip_moved_holdable=grip_moved(fixed, regulated, holdable),
         **after_bound(regulated, at_bound, until, holdable),
@@ -191,11 +188,18 @@ def before_slide(fixed, first_slide, reference=10):
     if not len(first_slide) or first_slide[0] <= reference:
         return dict(pull=None)
     k = first_slide[0] - 1
-    change = fixed['wrench'][k, :2] - fixed['wrench'][:reference, :2].mean(0)
+    model = AnalyticalModel(GRIPPER)
+    wrench = model.wrench(fixed['joints'][:k + 1])
+    change = wrench[k, :2] - wrench[:reference, :2].mean(0)
+    seen = LimbPose(model, reference).batch(fixed['joints'][:k + 1])[k]
     return dict(pull=float(np.linalg.norm(fixed['true_wrench'][k, :2])), seen=float(np.linalg.norm(change)),
-                shear_moment=float(fixed['shear_moment'][k] * 1e3),
-                moved_true=float(np.linalg.norm(fixed['displacement'][k, :2]) * 1e3),
-                moved_seen=float(np.linalg.norm(fixed['pose'][k, :2]) * 1e3))
+                shear_moment=float(fixed['shear_moment'][k] * 1e3), moved_true=displacement_mm(fixed, k),
+                moved_seen=float(np.linalg.norm(seen[:2]) * 1e3))
+
+
+def displacement_mm(run, k) -> float:
+    """The forearm's displacement |x, z| in the grasp at sample k [mm]."""
+    return float(np.linalg.norm(run['displacement'][k, :2]) * 1e3)
 
 
 def after_bound(regulated, at_bound, until, holdable):
