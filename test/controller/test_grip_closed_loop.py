@@ -25,19 +25,21 @@ def pull_out(t):
     return np.array([0.0, PULL * (0.5 - 0.5 * np.cos(2 * np.pi * phase)), 0.0])
 
 
-def closed_loop(table=GripTable(), duration=3.5, rereference_at=None, start_at=FLOOR, regulate=True):
-    """Grip force (true), command, slipping per sample; `rereference_at`: the sample at which
-    the estimator takes its grasp reference again (what its ~/tare does); the grip starts at
-    `start_at` (and stays there unless `regulate`)."""
-    sim = GraspSimulator(GRIPPER, 'hold', PERSON, Realism.full(), duration=duration, rate_hz=RATE)
+def run(sim, steps, table=GripTable(), start_at=FLOOR, regulate=True, wrench=None, rereference_at=None):
+    """`steps` samples of `sim` in closed loop (the person's `wrench(t)`, else the profile's):
+    per sample the grip force (true: every finger's squeeze), the command (its largest), the
+    forearm's sideways displacement |x| [m] and whether it slips. `rereference_at`: the sample
+    at which the estimator takes its grasp reference again (what its ~/tare does); the grip
+    starts at `start_at` (and stays there unless `regulate`)."""
     contacts = ContactForces(AnalyticalModel(GRIPPER))
     regulator = GripRegulator(GRIPPER.n_fingers, table, GRIPPER.comfort, FLOOR)
     regulator.command[:] = start_at
     sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.command)
-    grip, command, slipping = [], [], []
-    for k in range(int(duration * RATE)):
-        sample = sim.step(k / RATE, human_wrench=pull_out(k / RATE))
-        grip.append(sim.last_evaluation.pad_force.sum(-1).min())     # true: every finger's squeeze
+    grip, command, sideways, slipping = [], [], [], []
+    for k in range(steps):
+        sample = sim.step(k / RATE, human_wrench=None if wrench is None else wrench(k / RATE))
+        grip.append(sim.last_evaluation.pad_force.sum(-1).min())
+        sideways.append(abs(sample.limb_displacement[0]))
         slipping.append(sample.slipping)
         if k == rereference_at:
             contacts.rereference()
@@ -45,7 +47,14 @@ def closed_loop(table=GripTable(), duration=3.5, rereference_at=None, start_at=F
         if regulate:
             sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.update(*estimate))
         command.append(regulator.command.max())
-    return np.array(grip), np.array(command), np.array(slipping)
+    return np.array(grip), np.array(command), np.array(sideways), np.array(slipping)
+
+
+def closed_loop(table=GripTable(), duration=3.5, rereference_at=None, start_at=FLOOR, regulate=True):
+    """Grip force (true), command, slipping per sample of the pull out of person 11's grasp."""
+    sim = GraspSimulator(GRIPPER, 'hold', PERSON, Realism.full(), duration=duration, rate_hz=RATE)
+    grip, command, _, slipping = run(sim, int(duration * RATE), table, start_at, regulate, pull_out, rereference_at)
+    return grip, command, slipping
 
 
 def test_a_pull_out_never_squeezes_the_forearm_past_the_comfort_bound():
@@ -77,19 +86,8 @@ def sideways(regulate: bool, fixed_at=FLOOR, run_for=6.0):
     seed 0, its 12 s profile as bench.grip runs it: 6.7 N at 4.75 s) over its first `run_for`
     s, with the grip regulated or held at `fixed_at`, and the regulator's largest command."""
     sim = GraspSimulator(GRIPPER, 'push_x', 0, Realism.full(), duration=12.0, rate_hz=RATE)
-    contacts = ContactForces(AnalyticalModel(GRIPPER))
-    regulator = GripRegulator(GRIPPER.n_fingers, GripTable(), GRIPPER.comfort, FLOOR)
-    regulator.command[:] = fixed_at
-    sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.command)
-    largest, command = 0.0, 0.0
-    for k in range(int(run_for * RATE)):
-        sample = sim.step(k / RATE)
-        largest = max(largest, abs(sample.limb_displacement[0]))
-        estimate = contacts.step(sample.joints)
-        if regulate:
-            sim.set_grip_torque(SIM_TORQUE_PER_DUTY * regulator.update(*estimate))
-        command = max(command, regulator.command.max())
-    return largest, command
+    _, command, displacement, _ = run(sim, int(run_for * RATE), start_at=fixed_at, regulate=regulate)
+    return displacement.max(), command.max()
 
 
 def test_closing_under_a_sideways_push_does_not_carry_the_forearm_along_it():
