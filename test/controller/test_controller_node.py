@@ -61,10 +61,7 @@ class Probe:
             self.arrival_ns.setdefault(stamp_to_ns(msg.header.stamp), time.time_ns())
 
     def call(self, client, request, timeout=10.0):
-        assert client.wait_for_service(timeout_sec=timeout), f'{client.srv_name} not available'
-        future = client.call_async(request)
-        assert self.tn.wait_until(future.done, timeout)
-        return future.result()
+        return self.tn.call(client, request, timeout)
 
     def enable(self, on: bool):
         return self.call(self.enable_client, SetBool.Request(data=on))

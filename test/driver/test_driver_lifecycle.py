@@ -39,17 +39,6 @@ class Manager(rosutil.TestNode):
                 self.reports.append((status.hardware_id, status.message,
                                      {kv.key: kv.value for kv in status.values}))
 
-    def call(self, client, request, attempts=1):
-        """The service's answer. A request sent just after discovery can lose its answer (the
-        server's reply writer not yet matched to this client): an idempotent request is sent
-        again, up to `attempts` times, 5 s apart."""
-        assert client.wait_for_service(timeout_sec=15), client.srv_name
-        for _ in range(attempts):
-            future = client.call_async(request)
-            if self.wait_until(future.done, 15 / attempts):
-                return future.result()
-        raise AssertionError(f'{client.srv_name} did not answer')
-
     def transition(self, transition_id) -> bool:
         return self.call(self.change, ChangeState.Request(transition=Transition(id=transition_id))).success
 

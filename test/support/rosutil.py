@@ -106,6 +106,19 @@ class TestNode:
                     else e.get_publisher_count()) > 0
         return self.wait_until(lambda: all(matched(e) for e in endpoints), timeout)
 
+    def call(self, client, request, timeout: float = 15.0, attempts: int = 1, come_up: float | None = None):
+        """The service's answer to `request`, the service found within `come_up` s (default
+        `timeout`). A request sent just after discovery can lose its answer (the server's
+        reply writer not yet matched to this client): an idempotent request may be sent
+        again, up to `attempts` times within `timeout`."""
+        wait = timeout if come_up is None else come_up
+        assert client.wait_for_service(timeout_sec=wait), f'{client.srv_name} did not come up'
+        for _ in range(attempts):
+            future = client.call_async(request)
+            if self.wait_until(future.done, timeout / attempts):
+                return future.result()
+        raise AssertionError(f'{client.srv_name} did not answer')
+
     def close(self):
         self.executor.shutdown()
         self.node.destroy_node()
@@ -131,11 +144,7 @@ def node_parameters(tn: TestNode, node: str, timeout: float = 15.0) -> dict:
     from rclpy.parameter import parameter_value_to_python
 
     def call(srv, name, request):
-        client = tn.node.create_client(srv, f'{node}/{name}')
-        assert client.wait_for_service(timeout_sec=timeout), f'{node}/{name} did not come up'
-        future = client.call_async(request)
-        assert tn.wait_until(future.done, timeout), f'{node}/{name} did not answer'
-        return future.result()
+        return tn.call(tn.node.create_client(srv, f'{node}/{name}'), request, timeout, attempts=3)
     listed = call(ListParameters, 'list_parameters', ListParameters.Request()).result.names
     listed = sorted(n for n in set(listed) - AUTOMATIC_PARAMETERS if not n.startswith(QOS_OVERRIDES))
     values = call(GetParameters, 'get_parameters', GetParameters.Request(names=listed)).values

@@ -34,12 +34,8 @@ class Probe(rosutil.TestNode):
             self.node.create_subscription(WrenchStamped, names.INTERACTION_WRENCH, self.wrenches.append, qos),
             self.node.create_subscription(TwistStamped, names.TWIST_CMD, self.twists.append, qos)]
 
-    def call(self, srv_type, name, request):
-        client = self.node.create_client(srv_type, name)
-        assert client.wait_for_service(timeout_sec=15), f'{name} did not come up'
-        future = client.call_async(request)
-        assert self.wait_until(future.done, 10), f'{name} did not answer'
-        return future.result()
+    def call_service(self, srv_type, name, request):
+        return self.call(self.node.create_client(srv_type, name), request, timeout=10, come_up=15)
 
 
 def by_stamp(messages):
@@ -58,10 +54,10 @@ def test_pipeline_is_the_three_nodes_with_every_topic_and_one_twist_per_sample(t
             assert probe.wait_until(lambda: set(NODES) <= running()), running()
             # a command needs the open port: samples arriving say it is
             assert probe.wait_until(lambda: len(probe.joint_states) >= 10, 20), pipeline.text()
-            assert probe.call(SetBool, 'gripper_driver/grip', SetBool.Request(data=True)).success
+            assert probe.call_service(SetBool, 'gripper_driver/grip', SetBool.Request(data=True)).success
 
             def succeeds(srv_type, name, request):
-                return probe.wait_until(lambda: probe.call(srv_type, name, request).success, 30, period=0.1)
+                return probe.wait_until(lambda: probe.call_service(srv_type, name, request).success, 30, period=0.1)
             # ~/tare takes a still grasp, ~/enable a clean input inside the deadbands
             # (docs/safety.md): tare once the recording's grasp is in the fingers, then arm
             assert succeeds(Trigger, 'force_estimator/tare', Trigger.Request()), pipeline.text()
@@ -109,7 +105,7 @@ def test_pipeline_follows_the_drivers_lifecycle(tmp_path):
 
             def transition(transition_id):
                 request = ChangeState.Request(transition=Transition(id=transition_id))
-                assert probe.call(ChangeState, 'gripper_driver/change_state', request).success
+                assert probe.call_service(ChangeState, 'gripper_driver/change_state', request).success
 
             statuses = []
             probe.node.create_subscription(DiagnosticArray, names.DIAGNOSTICS,
