@@ -14,6 +14,7 @@ setup(
         'gripper_model', 'gripper_model.*',
         'force_estimator', 'force_estimator.*',
         'phri_tools', 'phri_tools.*',
+        'phri_live', 'phri_live.*',
         'gripper_driver', 'gripper_driver.*',
     ]),
     data_files=[
@@ -38,8 +39,8 @@ setup(
         'console_scripts': [
             'force_estimator = force_estimator.node:main',
             'gripper_driver = gripper_driver.node:main',
-            'gripper_pipeline = phri_tools.pipeline:main',
-            'phri = phri_tools.cli:main',
+            'gripper_pipeline = phri_live.pipeline:main',
+            'phri = phri_live.cli:main',
             'compliance_controller = compliance_controller.node:main',
             'grip_controller = grip_controller.node:main',
         ],

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from bench.common import REPO, write_results
-from phri_tools.emulators import PtyPort
+from phri_live.emulators import PtyPort
 from test.support import hostile
 
 BIN = Path(sys.executable).parent
@@ -390,7 +390,7 @@ def feed_framed_driver(device) -> dict:
 
 def feed_v8_garbage(port):
     """3000 corrupt lines of three causes, between real lines, to a running V8 driver."""
-    from phri_tools.emulators import v8_line
+    from phri_live.emulators import v8_line
     good = v8_line([60.0] * 12)
     for _ in range(1000):
         port.write(good + b'\xff\xfejunk\r\n' + b'1.0\t' * 13 + b'\r\n' + v8_line([60.0] * 11 + [150.0]))

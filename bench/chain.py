@@ -51,7 +51,7 @@ from .common import REPO, write_timed_results
 
 BAUD = 500000                  # taislab_v8's
 NODE_MODULES = ('gripper_driver.node', 'force_estimator.node', 'compliance_controller.node')
-PIPELINE_MODULE = 'phri_tools.pipeline'
+PIPELINE_MODULE = 'phri_live.pipeline'
 WARMUP_S = 2.0
 LABELS = {'three': 'three processes', 'one': 'one process (gripper_pipeline)',
           'baseline': 'three processes, SingleThreadedExecutor spin_once (before)',
@@ -71,7 +71,7 @@ def lines_for(count: int) -> list[bytes]:
     """The recording's grasp, played forward and back (no jump, no repeated line). Its first
     rows are one identical line (the open hand), which the frozen-sensor check rightly
     rejects after 0.5 s: they are left out."""
-    from phri_tools.emulators import v8_degrees_from_bag, v8_line
+    from phri_live.emulators import v8_degrees_from_bag, v8_line
     lines = [v8_line(row) for row in v8_degrees_from_bag(REPO / 'bags' / 'real' / 'interT1')]
     grasp = lines[next(i for i, line in enumerate(lines) if line != lines[0]):]
     cycle = grasp + grasp[-2:0:-1]
@@ -226,7 +226,7 @@ class Chain:
 def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = None) -> dict:
     """One writer streams warm-up and measured lines without a gap (a gap of more than the
     controller's max_input_age would latch it); the controller is enabled during the warm-up."""
-    from phri_tools.emulators import PtyPort
+    from phri_live.emulators import PtyPort
     count, warm = int(rate * seconds), int(rate * WARMUP_S)
     with tempfile.TemporaryDirectory() as tmp:
         port = PtyPort(Path(tmp) / 'ttyChain')

@@ -69,8 +69,8 @@ class PipelineInProcess:
         from compliance_controller.node import ComplianceControllerNode
         from force_estimator.node import ForceEstimatorNode
         from gripper_driver.node import GripperDriverNode
-        from phri_tools.emulators import PtyPort
-        from phri_tools.pipeline import connect_in_process
+        from phri_live.emulators import PtyPort
+        from phri_live.pipeline import connect_in_process
 
         self.port = PtyPort(tmp / 'ttyCold')
         rclpy.init(args=['--ros-args', '-r', '__ns:=/gripper', '--log-level', 'error',

@@ -6,7 +6,7 @@ import contextlib
 import glob
 import io
 
-from phri_tools.cli import main as phri
+from phri_live.cli import main as phri
 
 from .common import write_results
 

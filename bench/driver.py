@@ -23,7 +23,7 @@ import numpy as np
 
 from gripper_driver.protocols import make_protocol
 from gripper_driver.protocols.framed import FINGER, RawSample, encode_sample
-from phri_tools.emulators import PtyPort, v8_degrees_from_bag, v8_line
+from phri_live.emulators import PtyPort, v8_degrees_from_bag, v8_line
 
 from .common import REPO
 from .common import RESULTS as RESULTS_DIR

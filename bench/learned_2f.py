@@ -12,7 +12,7 @@ from pathlib import Path
 
 from gripper_driver.sim.simulator import Realism
 from gripper_model.description import load_description
-from phri_tools.cli import main as phri
+from phri_live.cli import main as phri
 from phri_tools.synth import simulate, write_bag
 
 from .common import write_results

@@ -102,7 +102,7 @@ class Counter:
 
 
 def phri(*args):
-    return [sys.executable, '-m', 'phri_tools.cli', *args]
+    return [sys.executable, '-m', 'phri_live.cli', *args]
 
 
 def record_run(rate: float, seconds: float, bag: Path, counter: Counter):

@@ -22,7 +22,7 @@ settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'derandomized'))
 @pytest.fixture(scope='module')
 def frame_device(tmp_path_factory):
     """The C reference device of phri_frame_v1, compiled with the sanitizers."""
-    from phri_tools.emulators import build_frame_device
+    from phri_live.emulators import build_frame_device
     return build_frame_device(tmp_path_factory.mktemp('phri_frame'), sanitize=True)
 
 

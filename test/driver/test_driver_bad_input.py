@@ -14,7 +14,7 @@ from gripper_driver.protocols import make_protocol
 from gripper_driver.serial_backend import SerialBackend
 from gripper_model.description import load_description
 from msg_conventions import names
-from phri_tools.emulators import PtyPort, V8Emulator, v8_degrees_from_bag, v8_line
+from phri_live.emulators import PtyPort, V8Emulator, v8_degrees_from_bag, v8_line
 from test.support import hostile
 from test.support.paths import REAL_BAGS
 from test.support.rosutil import NodeProcess, TestNode

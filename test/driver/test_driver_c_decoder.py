@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from gripper_driver.protocols import make_protocol
-from phri_tools.emulators import FRAME_SOURCES
+from phri_live.emulators import FRAME_SOURCES
 from test.support.driver_oracle import EDITS, mutate
 
 MAX_FINGERS = 12

@@ -5,7 +5,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from msg_conventions import names
 from msg_conventions.frozen import FROZEN_AFTER, FrozenSignal
-from phri_tools.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
+from phri_live.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
 from test.driver.test_driver_node import DRIVER, Probe
 from test.support.rosutil import NodeProcess
 

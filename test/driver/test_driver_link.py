@@ -11,7 +11,7 @@ from gripper_driver.backend import OK, GraspCommand
 from gripper_driver.link import CONNECTED, SILENT, WAITING
 from gripper_driver.serial_backend import SerialBackend
 from msg_conventions.joints import JointLayout
-from phri_tools.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
+from phri_live.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
 from test.support.driver_oracle import device_log, frame_expected, v8_expected
 from test.support.pty_devices import running_frame_device
 

@@ -5,7 +5,7 @@ import threading
 
 from gripper_driver.link import CONNECTED, STOPPED, WAITING, SerialLink
 from gripper_driver.protocols import make_protocol
-from phri_tools.emulators import PtyPort, v8_line
+from phri_live.emulators import PtyPort, v8_line
 
 BAUD = 500000
 

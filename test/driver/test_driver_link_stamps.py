@@ -5,7 +5,7 @@ import logging
 
 from gripper_driver.link import SerialLink
 from gripper_driver.protocols import make_protocol
-from phri_tools.emulators import v8_line
+from phri_live.emulators import v8_line
 
 BAUD = 500000
 BYTE_NS = 10e9 / BAUD           # 20 µs a byte

@@ -9,7 +9,7 @@ from std_srvs.srv import SetBool
 
 from msg_conventions import names
 from msg_conventions.ros import contract_qos, stamp_to_ns
-from phri_tools.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
+from phri_live.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
 from test.support import rosutil
 from test.support.driver_oracle import device_log, frame_expected, v8_expected
 from test.support.pty_devices import running_frame_device

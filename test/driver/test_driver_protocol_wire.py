@@ -16,7 +16,7 @@ from gripper_driver.protocols.framed import (
     encode_frame,
     encode_sample,
 )
-from phri_tools.emulators import v8_line
+from phri_live.emulators import v8_line
 from test.driver.test_driver_protocols import raw_sample
 
 

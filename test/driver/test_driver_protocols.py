@@ -21,7 +21,7 @@ from gripper_driver.protocols.framed import (
 from gripper_driver.velocity import VelocityFilter, filtered_velocity
 from gripper_model.description import load_description
 from msg_conventions.joints import JointLayout
-from phri_tools.emulators import v8_degrees_from_bag, v8_line
+from phri_live.emulators import v8_degrees_from_bag, v8_line
 from test.support.driver_oracle import EDITS, mutate, v8_expected
 
 BAG = 'bags/real/interY1'

@@ -14,7 +14,7 @@ from gripper_driver.sim_backend import SIM_TORQUE_PER_DUTY
 from gripper_model.description import load_description
 from msg_conventions import names
 from msg_conventions.ros import contract_qos
-from phri_tools.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
+from phri_live.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
 from test.support.rosutil import NodeProcess, TestNode
 
 FOUR = load_description('taislab_4f_compliant')

@@ -11,7 +11,7 @@ from gripper_model.description import load_description
 from msg_conventions import names
 from msg_conventions.frozen import FROZEN_AFTER
 from msg_conventions.ros import ns_to_stamp
-from phri_tools.replay import Replayer
+from phri_live.replay import Replayer
 from test.estimator.test_force_estimator_node import GRASP, READY
 from test.support.rosutil import NodeProcess
 

@@ -16,8 +16,8 @@ from gripper_model.description import load_description
 from msg_conventions import names
 from msg_conventions.contact import contact_arrays
 from msg_conventions.ros import ns_to_stamp, stamp_to_ns
+from phri_live.replay import Replayer, joint_state_messages
 from phri_tools.offline import estimate_bag
-from phri_tools.replay import Replayer, joint_state_messages
 from test.support.paths import REAL_BAGS
 from test.support.rosutil import NodeProcess
 

@@ -12,9 +12,9 @@ from force_estimator.learned import ModelFileError, load_model, save_model
 from force_estimator.training import fit
 from gripper_model.description import load_description
 from msg_conventions import names
+from phri_live.replay import Replayer, joint_state_messages
 from phri_tools.offline import estimate_bag
 from phri_tools.recordings import load_recordings
-from phri_tools.replay import Replayer, joint_state_messages
 from test.support.paths import REAL_BAGS, REPO
 from test.support.rosutil import NodeProcess
 
@@ -159,7 +159,7 @@ def test_a_pickle_or_foreign_file_is_refused_without_running_it(tmp_path):
 
 def test_phri_train_then_the_node_runs_the_hybrid_like_phri_estimate(tmp_path):
     model = tmp_path / 'hybrid.npz'
-    train = subprocess.run([sys.executable, '-m', 'phri_tools.cli', 'train', '--method', 'hybrid',
+    train = subprocess.run([sys.executable, '-m', 'phri_live.cli', 'train', '--method', 'hybrid',
                             '--output', str(model), str(REAL_BAGS / 'interY2'), str(REAL_BAGS / 'interT2')],
                            cwd=REPO, capture_output=True, text=True, timeout=300)
     assert train.returncode == 0, train.stderr

@@ -54,7 +54,7 @@ def test_analytical_lands_where_the_authors_did(bag_name):
 
 
 def _phri(*args):
-    return subprocess.run([sys.executable, '-m', 'phri_tools.cli', *map(str, args)],
+    return subprocess.run([sys.executable, '-m', 'phri_live.cli', *map(str, args)],
                           cwd=REPO, capture_output=True, text=True, timeout=120)
 
 

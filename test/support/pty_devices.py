@@ -1,7 +1,7 @@
 """The C reference device of phri_frame_v1 on a pseudo-terminal, for the driver's tests."""
 import contextlib
 
-from phri_tools.emulators import PtyPort, start_frame_device
+from phri_live.emulators import PtyPort, start_frame_device
 
 
 @contextlib.contextmanager

@@ -1,8 +1,9 @@
 """The packages' arrows point one way, and the cores stay free of ROS.
 
-Layers, bottom first: msg_conventions; gripper_model; the three components (driver,
-estimator, controller), which never import each other; phri_tools on top. Every import is
-read from the source (function-level ones too), so a cycle hidden inside a function fails here.
+Layers, bottom first: msg_conventions; gripper_model; the components (driver, estimator,
+controllers), which never import each other; phri_tools, the offline tools, which touch no ROS
+at all (bags go through rosbags); phri_live on top, the live tools and executables. Every import
+is read from the source (function-level ones too), so a cycle hidden inside a function fails here.
 """
 import ast
 from pathlib import Path
@@ -16,6 +17,7 @@ LAYER = {
     'gripper_model': 1,
     'gripper_driver': 2, 'force_estimator': 2, 'compliance_controller': 2, 'grip_controller': 2,
     'phri_tools': 3,
+    'phri_live': 4,
 }
 ROS_MODULES = {'rclpy', 'sensor_msgs', 'geometry_msgs', 'std_msgs', 'std_srvs', 'diagnostic_msgs',
                'rcl_interfaces', 'builtin_interfaces', 'lifecycle_msgs', 'rosgraph_msgs'}
@@ -54,5 +56,7 @@ def test_imports_point_down_only(package, path):
     for other in imported & set(LAYER) - {package}:
         assert LAYER[other] < LAYER[package], (
             f'{package} (layer {LAYER[package]}) imports {other} (layer {LAYER[other]})')
-    if LAYER[package] < LAYER['phri_tools'] and path.name not in ROS_ALLOWED:
+    if package == 'phri_tools':
+        assert not imported & ROS_MODULES, f'{path.relative_to(REPO)} is an offline tool but imports ROS'
+    elif LAYER[package] < LAYER['phri_live'] and path.name not in ROS_ALLOWED:
         assert not imported & ROS_MODULES, f'{path.relative_to(REPO)} is a core module but imports ROS'

@@ -15,11 +15,11 @@ from gripper_model.description import load_description
 from msg_conventions import names
 from msg_conventions.joints import JointLayout
 from msg_conventions.ros import contract_qos, stamp_to_ns
-from phri_tools.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
+from phri_live.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
 from test.support import rosutil
 from test.support.rosutil import NodeProcess
 
-PIPELINE = 'phri_tools.pipeline'
+PIPELINE = 'phri_live.pipeline'
 NODES = ('gripper_driver', 'force_estimator', 'compliance_controller')
 
 

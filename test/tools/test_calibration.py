@@ -31,7 +31,7 @@ from gripper_model.description import load_description
 from msg_conventions import names
 from msg_conventions.ros import contract_qos, stamp_to_ns
 from msg_conventions.share import share_path
-from phri_tools import cli
+from phri_live import cli
 from phri_tools.bagio import CONTRACT_QOS, TYPESTORE, WRENCH_TYPE, read_gripper_bag
 from phri_tools.metrics import axis_metrics
 from phri_tools.recordings import load_recordings
@@ -49,7 +49,7 @@ RECORDINGS = [(profile, seed) for profile in ('push_x', 'twist', 'cross', 'circl
 
 
 def phri(*args, timeout=600):
-    done = subprocess.run([sys.executable, '-m', 'phri_tools.cli', *map(str, args)], cwd=REPO,
+    done = subprocess.run([sys.executable, '-m', 'phri_live.cli', *map(str, args)], cwd=REPO,
                           capture_output=True, text=True, timeout=timeout)
     assert done.returncode == 0, done.stdout + done.stderr
     return done.stdout

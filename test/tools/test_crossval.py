@@ -28,7 +28,7 @@ def test_each_recording_is_estimated_by_a_model_that_never_saw_it():
 
 
 def test_phri_evaluate_cv_prints_the_comparison_and_intent_tables():
-    run = subprocess.run([sys.executable, '-m', 'phri_tools.cli', 'evaluate', '--cv', '--gripper',
+    run = subprocess.run([sys.executable, '-m', 'phri_live.cli', 'evaluate', '--cv', '--gripper',
                           'uma_2f_rigid', '--methods', 'learned', *map(str, TWO_FINGER_BAGS)],
                          cwd=REPO, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr

@@ -22,7 +22,7 @@ PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
 
 def _phri_demo(*args, timeout):
-    return subprocess.run([sys.executable, '-m', 'phri_tools.cli', 'demo', *map(str, args)],
+    return subprocess.run([sys.executable, '-m', 'phri_live.cli', 'demo', *map(str, args)],
                           cwd=REPO, capture_output=True, text=True, timeout=timeout)
 
 

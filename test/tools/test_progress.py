@@ -9,7 +9,7 @@ from test.support.paths import REPO
 
 
 def run_synth(out, stderr_tty: bool):
-    args = [sys.executable, '-m', 'phri_tools.cli', 'synth', '--duration', '3', str(out)]
+    args = [sys.executable, '-m', 'phri_live.cli', 'synth', '--duration', '3', str(out)]
     if not stderr_tty:
         return subprocess.run(args, cwd=REPO, capture_output=True, text=True, timeout=120).stderr
     leader, follower = pty.openpty()

@@ -17,10 +17,10 @@ from sensor_msgs.msg import JointState
 
 from msg_conventions import names
 from msg_conventions.ros import contract_qos, stamp_to_ns
-from phri_tools import cli
+from phri_live import cli
+from phri_live.play import open_bag
+from phri_live.record import MCAP_MESSAGE_OVERHEAD, partial_path
 from phri_tools.bagio import TYPESTORE
-from phri_tools.play import open_bag
-from phri_tools.record import MCAP_MESSAGE_OVERHEAD, partial_path
 from test.support.paths import REAL_BAGS, REPO
 from test.support.rosutil import TestNode
 
@@ -31,7 +31,7 @@ class Phri:
     """`phri ARGS...` in its own process, its output collected as it comes."""
 
     def __init__(self, *args):
-        self.proc = subprocess.Popen([sys.executable, '-m', 'phri_tools.cli', *map(str, args)], cwd=REPO,
+        self.proc = subprocess.Popen([sys.executable, '-m', 'phri_live.cli', *map(str, args)], cwd=REPO,
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.lines: list[str] = []
         self._reader = threading.Thread(target=lambda: self.lines.extend(self.proc.stdout), daemon=True)

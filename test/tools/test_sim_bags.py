@@ -6,7 +6,7 @@ import pytest
 from rosbags.rosbag2 import Reader
 
 from msg_conventions import names
-from phri_tools import cli
+from phri_live import cli
 from phri_tools.bagio import TYPESTORE, read_gripper_bag
 
 

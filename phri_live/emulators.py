@@ -6,9 +6,9 @@ does) and plugged in again at the same path. `V8Emulator` plays the taislab_v8 f
 from recorded joint angles; `build_frame_device` compiles the C reference device of
 phri_frame_v1 (firmware/phri_frame) with gcc.
 
-    .venv/bin/python -m phri_tools.emulators --bag bags/real/interY1 --port /tmp/gripper_tty
+    .venv/bin/python -m phri_live.emulators --bag bags/real/interY1 --port /tmp/gripper_tty
     .venv/bin/gripper_driver --ros-args -r __ns:=/gripper -p protocol:=taislab_v8 -p port:=/tmp/gripper_tty
-    .venv/bin/python -m phri_tools.emulators --protocol phri_frame_v1 --port /tmp/gripper_tty
+    .venv/bin/python -m phri_live.emulators --protocol phri_frame_v1 --port /tmp/gripper_tty
 """
 import argparse
 import os
@@ -100,7 +100,7 @@ def v8_degrees(joints: np.ndarray) -> np.ndarray:
 
 
 def v8_degrees_from_bag(path) -> np.ndarray:
-    from .bagio import read_gripper_bag
+    from phri_tools.bagio import read_gripper_bag
     joints = read_gripper_bag(path, 4).joints
     return v8_degrees(joints[np.isfinite(joints).all(axis=(1, 2))])
 

@@ -24,10 +24,10 @@ from rosbags.rosbag2.errors import ReaderError
 
 from gripper_model.description import load_description
 from msg_conventions import names
+from phri_tools.bagio import TYPESTORE, BagError
+from phri_tools.salvage import SalvageError, salvage
 
-from .bagio import TYPESTORE, BagError
 from .record import message_class
-from .salvage import SalvageError, salvage
 
 CLOCK_RATE = 100.0          # Hz of /clock between messages
 CLOCK_LEAD = 0.001          # s by which a message's /clock precedes it

@@ -19,13 +19,21 @@ from force_estimator.learned import ModelFileError
 from force_estimator.training import REGRESSOR_KINDS, TrainingError
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
+from phri_tools import synth
+from phri_tools.atomic import OutputError, atomic_output, check_output
+from phri_tools.bagio import BagError
+from phri_tools.metrics import (
+    INTENT_HEADING,
+    MIN_PAIRED_SAMPLES,
+    format_table,
+    intent_line,
+    paired_samples,
+    wrench_metrics,
+)
+from phri_tools.progress import Progress
+from phri_tools.reference import add_reference_options, reference_at_samples, reference_from_args
 
-from . import play, record, synth
-from .atomic import OutputError, atomic_output, check_output
-from .bagio import BagError
-from .metrics import INTENT_HEADING, MIN_PAIRED_SAMPLES, format_table, intent_line, paired_samples, wrench_metrics
-from .progress import Progress
-from .reference import add_reference_options, reference_at_samples, reference_from_args
+from . import play, record
 
 USER_ERRORS = (BagError, DescriptionError, EstimatorError, FilterError, TrainingError, ModelFileError,
                OutputError)
@@ -51,7 +59,7 @@ def _add_estimator_options(parser, default_method='analytical'):
 
 
 def cmd_estimate(args) -> int:
-    from .offline import estimate_bag, write_estimate
+    from phri_tools.offline import estimate_bag, write_estimate
     inputs = _inputs(args, args.in_bag)
     check_output(args.out_bag, inputs, args.force, 'dir')
     description = load_description(args.gripper)
@@ -79,7 +87,7 @@ def evaluate_rows(bag, estimate, label: str, reference):
 
 
 def _recorded_estimate(path, topic: str, description):
-    from .bagio import read_gripper_bag
+    from phri_tools.bagio import read_gripper_bag
     bag = read_gripper_bag(path, description.n_fingers, description.name)
     estimate = bag.wrench_at_samples(topic)
     if estimate is None:
@@ -93,9 +101,9 @@ def cmd_evaluate(args) -> int:
         raise FilterError('--filter is for one estimate; --cv compares the estimators unfiltered '
                           '(the filters held out: .venv/bin/python -m bench.filter)')
     if args.cv:
-        from .crossval import run_cross_validation
+        from phri_tools.crossval import run_cross_validation
         return run_cross_validation(args)
-    from .offline import estimate_bag
+    from phri_tools.offline import estimate_bag
     if args.plot:
         _check_plot(args)
     description = load_description(args.gripper)
@@ -120,7 +128,7 @@ def cmd_evaluate(args) -> int:
         for name, e in estimates.items():
             print(intent_line(name, e, truth, width))
         if args.plot:
-            from .plotting import plot_wrenches
+            from phri_tools.plotting import plot_wrenches
             t = (bag.stamps_ns - bag.stamps_ns[0]) * 1e-9
             with atomic_output(args.plot, _inputs(args, *args.bags), args.force) as staging:
                 plot_wrenches(staging, t, {'ground truth': truth, **estimates}, title=str(path),
@@ -154,8 +162,7 @@ def _check_plot(args):
 def cmd_train(args) -> int:
     from force_estimator.learned import save_model
     from force_estimator.training import fit
-
-    from .recordings import load_recordings
+    from phri_tools.recordings import load_recordings
     inputs = _inputs(args, *args.bags)
     check_output(args.output, inputs, args.force)
     description = load_description(args.gripper)

@@ -17,8 +17,7 @@ from sensor_msgs.msg import JointState
 
 from msg_conventions import names
 from msg_conventions.ros import contract_qos, stamp_to_ns
-
-from .bagio import BagError
+from phri_tools.bagio import BagError
 
 
 @dataclass

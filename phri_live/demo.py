@@ -16,9 +16,8 @@ import numpy as np
 from gripper_model.description import load_description
 from msg_conventions import names
 from msg_conventions.pairing import values_at
-
-from .atomic import atomic_output
-from .bagio import BagError, read_gripper_bag
+from phri_tools.atomic import atomic_output
+from phri_tools.bagio import BagError, read_gripper_bag
 
 DEFAULT_BAG = Path('bags') / 'real' / 'interT1'   # from the repository root, as `make demo` runs
 
@@ -42,8 +41,9 @@ def start_estimator(gripper: str) -> subprocess.Popen:
 
 
 def run_demo(args) -> int:
-    from .metrics import format_table, wrench_metrics
-    from .plotting import plot_wrenches
+    from phri_tools.metrics import format_table, wrench_metrics
+    from phri_tools.plotting import plot_wrenches
+
     from .replay import Replayer, joint_state_messages
 
     bag_path = Path(args.bag) if args.bag else DEFAULT_BAG

@@ -31,9 +31,9 @@ import numpy as np
 from msg_conventions import names
 from msg_conventions.share import share_path
 from msg_conventions.stamps import stamp_to_ns
+from phri_tools.latency import match_lines, wire_ns
 
 from .emulators import PtyPort, v8_degrees, v8_line
-from .latency import match_lines, wire_ns
 
 RATE_HZ = 100.0                      # the taislab_v8 firmware's
 V8_BAUD = 500000
@@ -174,7 +174,7 @@ def _node_commands(port: str, pipeline: bool) -> list[list[str]]:
     driver = ['-p', 'protocol:=taislab_v8', '-p', f'port:={port}', '-p', f'gripper:={GRIPPER}']
     estimator = ['-p', 'method:=hybrid', '-p', f'model_path:={model}', '-p', f'gripper:={GRIPPER}']
     if pipeline:
-        return [[sys.executable, '-m', 'phri_tools.pipeline', *ros, *driver, *estimator]]
+        return [[sys.executable, '-m', 'phri_live.pipeline', *ros, *driver, *estimator]]
     return [[sys.executable, '-m', 'gripper_driver.node', *ros, *driver],
             [sys.executable, '-m', 'force_estimator.node', *ros, *estimator],
             [sys.executable, '-m', 'compliance_controller.node', *ros]]
@@ -345,7 +345,7 @@ def run_live(args) -> int:
 
 
 def _report(args, gripper, operator, codes, relaxed) -> int:
-    from .metrics import format_table, wrench_metrics
+    from phri_tools.metrics import format_table, wrench_metrics
     # every line written since the script began takes part in the matching (a twist of a
     # line after the script's end must not be given to the last line of the script)
     sent = np.array([r[1] for r in gripper.rows], dtype=np.int64)

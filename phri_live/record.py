@@ -23,8 +23,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from ruamel.yaml import YAML
 
 from msg_conventions import names
-
-from .bagio import TYPESTORE, BagError
+from phri_tools.bagio import TYPESTORE, BagError
 
 RECORD_DEPTH = 1000       # a reader queue that absorbs a second of bursts at 500 Hz x 2 topics
 DISCOVERY_PERIOD = 0.5    # s between looks at the graph for new topics
