@@ -17,6 +17,8 @@ setup(
         'phri_live', 'phri_live.*',
         'gripper_driver', 'gripper_driver.*',
     ]),
+    # each node's parameter spec (msg_conventions.params), read beside its package
+    package_data={'': ['parameters.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),

@@ -22,7 +22,7 @@ from msg_conventions.ros import (
     Health,
     RateMeter,
     contract_qos,
-    declare_parameters,
+    declare_parameter_tuples,
     declare_with_descriptor,
     run_node,
     sample_queue_qos,
@@ -87,7 +87,7 @@ class ComplianceControllerNode(Node):
 
     def __init__(self):
         super().__init__('compliance_controller')
-        declare_parameters(self, READ_ONLY)
+        declare_parameter_tuples(self, READ_ONLY)
         self.tunable = []
         for name, default, descriptor in tunable_parameters(ComplianceParams(), SafetyLimits()):
             declare_with_descriptor(self, name, default, descriptor)

@@ -27,9 +27,12 @@ from collections import deque
 
 import numpy as np
 
+from msg_conventions.names import MAX_INPUT_AGE
+from msg_conventions.params import load_spec
+
 FILTERS = ('none', 'moving_average', 'kalman')
-RESET_GAP = 0.1          # s: the controller's max_input_age; a longer gap resets the filter
-MAX_WINDOW = 1000        # samples: 10 s at 100 Hz, beyond any use
+RESET_GAP = MAX_INPUT_AGE   # [s] the controllers' max_input_age; a longer gap resets the filter
+MAX_WINDOW = int(load_spec('force_estimator')['filter_window'].bounds[1])   # [samples]
 
 
 class FilterError(ValueError):

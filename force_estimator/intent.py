@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msg_conventions.params import load_spec
+
 KGF = 9.80665   # N per kgf, the paper's unit
 
 
@@ -60,7 +62,7 @@ def intent_scores(estimate: np.ndarray, truth: np.ndarray, threshold: float = 2.
 
 # ------------------------------------------------------------------ the live intent
 DIRECTIONS = ('+x', '+z', '-x', '-z')   # the four directions of Table 3, by 90° sector of θ
-INTENT_THRESHOLD = 2.0                  # N: a weaker force in the X-Z plane is no intent
+INTENT_THRESHOLD = load_spec('force_estimator').default('intent_threshold')   # [N] a weaker force is no intent
 
 
 def intent_vector(wrench, threshold: float = INTENT_THRESHOLD) -> np.ndarray:

@@ -17,6 +17,7 @@ from msg_conventions.contact import contact_effort
 from msg_conventions.frozen import FrozenSignal
 from msg_conventions.joints import JointError, JointLayout
 from msg_conventions.pairing import StampPairer
+from msg_conventions.params import load_spec
 from msg_conventions.ros import (
     Health,
     RateMeter,
@@ -32,35 +33,19 @@ from msg_conventions.wire import JointStateData, JointStateWriter, VectorsWriter
 
 from .analytical import AnalyticalModel
 from .contact import ContactForces
-from .estimator import METHODS, EstimatorError, SampleRejected, WrenchEstimator, make_model
-from .filters import FILTERS, MAX_WINDOW, FilterError, output_filters
-from .intent import INTENT_THRESHOLD, intent_vector
+from .estimator import EstimatorError, SampleRejected, WrenchEstimator, make_model
+from .filters import FilterError, output_filters
+from .intent import intent_vector
 from .limb_pose import LimbPose
 
-PARAMETERS = {
-    'gripper': (names.DEFAULT_GRIPPER,
-                'gripper description: a shipped name (taislab_4f_compliant, uma_2f_rigid) or a YAML path'),
-    'method': ('analytical', f'estimation method, one of {list(METHODS)}'),
-    'model_path': ('', 'trained model file from `phri train` (learned and hybrid methods)'),
-    'frame_id': (names.DEFAULT_FRAME, 'frame_id of the published wrench (the gripper frame)'),
-    'tare_window': (10, 'number of latest samples whose mean wrench ~/tare takes as the zero; also '
-                    'the samples in contact that are the grasp of contact_forces and limb_pose (again after ~/tare)',
-                    (1, 100_000)),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
-    'filter': ('none', f'filter on interaction_wrench and contact_forces, one of {list(FILTERS)}: the raw '
-               'per-sample estimate, the mean of the latest filter_window samples, or a random-walk '
-               'Kalman filter with the noises of the real recordings (docs/filter.md)'),
-    'filter_window': (5, 'samples the moving_average filter takes', (1, MAX_WINDOW)),
-    'intent_threshold': (INTENT_THRESHOLD, 'a force in the X-Z plane at most this strong is no intent '
-                         '(intent is zero)', (0.0, 100.0, 'N')),
-}
+SPEC = load_spec('force_estimator')     # force_estimator/parameters.yaml
 
 
 class ForceEstimatorNode(Node):
 
     def __init__(self):
         super().__init__('force_estimator')
-        declare_parameters(self, PARAMETERS)
+        declare_parameters(self, SPEC)
         param = lambda name: self.get_parameter(name).value  # noqa: E731
         self.description = load_description(param('gripper'))
         self.method = param('method')

@@ -19,38 +19,19 @@ from std_srvs.srv import SetBool
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
 from msg_conventions.contact import ContactForcesError, contact_arrays
+from msg_conventions.params import load_spec
 from msg_conventions.ros import Health, RateMeter, contract_qos, declare_parameters, run_node, stamp_to_ns
 
 from .regulator import STATE_NAMES, GripRegulator, GripTable, RegulatorError
 
-# name: (default, description[, (low, high, unit)]): read-only, declared with their ranges.
-PARAMETERS = {
-    'gripper': (names.DEFAULT_GRIPPER, 'gripper description: its comfort bound caps the grip'),
-    'frame_id': (names.DEFAULT_FRAME, 'frame_id of grip_cmd'),
-    'mu': (0.5, 'static friction coefficient assumed in eq. 1 (the conservative 0.5)', (0.05, 2.0)),
-    'safety_factor': (1.2, 'grip overage: a load needs safety_factor x T / mu of normal force', (1.0, 3.0)),
-    'band_loose': (0.95, 'Table 1: R below this is no/poor grip (close 2 steps)', (0.1, 5.0)),
-    'band_stable': (1.25, 'Table 1: R below this is a loose grip (close 1 step)', (0.1, 5.0)),
-    'band_tight': (1.45, 'Table 1: R above this is a tight grip (open 2 steps)', (0.1, 5.0)),
-    'step': (0.005, 'goal PWM duty ratio of one step (885 units = 1)', (0.001, 0.1)),
-    'force_margin': (0.10, "the estimated grip force is held to the comfort bound's finger force / "
-                     "(1 + this): the estimate's error near the bound, so the true squeeze stays "
-                     "within it (bench.grip)", (0.0, 0.5)),
-    'floor': (0.28, "goal PWM duty of the fixed grasp: the grip starts and ends here and goes "
-              "below only while the grip force is past the comfort bound (the driver's close_pwm)",
-              (0.0, 1.0)),
-    'rate': (100.0, 'at most this many grip adjustments per second', (1.0, 1000.0, 'Hz')),
-    'max_input_age': (0.1, 'an estimate older than this by its stamp is stale: the grip holds',
-                      (0.005, 2.0, 's')),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
-}
+SPEC = load_spec('grip_controller')     # grip_controller/parameters.yaml
 
 
 class GripControllerNode(Node):
 
     def __init__(self):
         super().__init__('grip_controller')
-        p = declare_parameters(self, PARAMETERS)
+        p = declare_parameters(self, SPEC)
         self.description = load_description(p['gripper'])
         comfort = self.description.comfort
         if comfort is None:

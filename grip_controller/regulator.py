@@ -49,10 +49,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from gripper_model.description import ComfortBound
+from msg_conventions.params import load_spec
 
 CLOSE_2, CLOSE_1, HOLD, OPEN_1, OPEN_2 = 2, 1, 0, -1, -2
 STATE_NAMES = {CLOSE_2: 'no_grip', CLOSE_1: 'loose', HOLD: 'stable', OPEN_1: 'over_comfort_bound',
                OPEN_2: 'tight'}
+
+
+_SPEC = load_spec('grip_controller')   # the node's parameters: the defaults below
 
 
 class RegulatorError(ValueError):
@@ -63,13 +67,13 @@ class RegulatorError(ValueError):
 class GripTable:
     """Eq. 1 and Table 1 of the grip-control paper, plus the step size."""
 
-    mu: float = 0.5                 # conservative static friction coefficient
-    safety_factor: float = 1.2      # grip overage (Johansson's 10-40 %, the paper's 1.20)
-    loose: float = 0.95             # R below this: no/poor grip, close 2 steps
-    stable: float = 1.25            # R from loose to this: loose grip, close 1 step
-    tight: float = 1.45             # R above this: tight grip, open 2 steps
-    step: float = 0.005             # goal PWM duty per step (≈ 4.4 of the XC430's 885 units)
-    force_margin: float = 0.10      # the grip force estimate's error near the bound (bench.grip)
+    mu: float = _SPEC.default('mu')                         # conservative static friction coefficient
+    safety_factor: float = _SPEC.default('safety_factor')   # grip overage (Johansson's 10-40 %, the paper's 1.20)
+    loose: float = _SPEC.default('band_loose')              # R below this: no/poor grip, close 2 steps
+    stable: float = _SPEC.default('band_stable')            # R from loose to this: loose grip, close 1 step
+    tight: float = _SPEC.default('band_tight')              # R above this: tight grip, open 2 steps
+    step: float = _SPEC.default('step')                     # goal PWM duty per step (≈ 4.4 of the XC430's 885 units)
+    force_margin: float = _SPEC.default('force_margin')     # the estimate's error near the bound (bench.grip)
 
     def __post_init__(self):
         if not 0 < self.mu <= 2:

@@ -54,6 +54,7 @@ from std_srvs.srv import SetBool
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
 from msg_conventions.frozen import FrozenSignal
+from msg_conventions.params import load_spec
 from msg_conventions.ros import (
     Health,
     RateMeter,
@@ -69,39 +70,12 @@ from msg_conventions.wire import JointStateWriter, VectorsWriter
 from .backend import ERROR, WARN, BackendError, GraspCommand, Sample
 from .grip_command import GripCommandRefused, GripGate
 from .joints import JointCompleter
-from .protocols import PROTOCOLS
 from .protocols.drops import implausible
-from .serial_backend import MAX_BAUD, serial_backend
-from .sim_backend import SIM_PARAMETERS, sim_backend
+from .serial_backend import serial_backend
+from .sim_backend import sim_backend
 from .velocity import VelocityFilter
 
-PARAMETERS = {
-    'backend': ('', 'where samples come from: serial (hardware on `port`) or sim (the grasp '
-                    'simulator); empty: serial when a port is given, else sim'),
-    'protocol': ('taislab_v8', f'serial protocol, one of {list(PROTOCOLS)}'),
-    'port': ('', 'serial port path, e.g. /dev/ttyACM0 (a missing port is retried until it appears)'),
-    'baud': (0, "baud rate; 0 = the protocol's (taislab_v8 500000, phri_frame_v1 1000000); else at "
-                "least what the protocol's samples need and at most 12 Mbaud", (0, MAX_BAUD)),
-    'gripper': (names.DEFAULT_GRIPPER,
-                'gripper description: a shipped name (taislab_4f_compliant, uma_2f_rigid) or a YAML path'),
-    'frame_id': (names.DEFAULT_FRAME, 'frame_id of the published joint states'),
-    'close_mode': ('pwm', '~/grip true closes by goal PWM (pwm) or by a current limit (current)'),
-    'close_pwm': (0.28, 'closing goal PWM duty ratio in [0, 1] (0.28 = 250 of 885, the paper\'s grasp)'),
-    'close_current': (0.5, 'closing current limit [A] (close_mode current; phri_frame_v1 only)'),
-    'open_pwm': (0.15, 'opening PWM duty ratio in [0, 1]'),
-    'heartbeat_timeout': (0.5, 'phri_frame_v1: the device relaxes if the host is silent this long [s]',
-                          (0.01, 60.0, 's')),
-    'reconnect_period': (0.5, 'seconds between attempts to (re)open a missing port', (0.01, 60.0, 's')),
-    'silence_timeout': (1.0, 'seconds without bytes after which the link is reported silent',
-                        (0.01, 60.0, 's')),
-    'velocity_window': (3, 'moving-average size of the joint-velocity filter (samples)', (1, 1000)),
-    'velocity_max_gap': (0.1, 'a longer time step between samples restarts the velocity filter [s]',
-                         (0.001, 10.0, 's')),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
-    'autostart': (True, 'configure and activate at start-up (false: wait for the lifecycle '
-                        'services, e.g. ros2 lifecycle set)'),
-    **SIM_PARAMETERS,
-}
+SPEC = load_spec('gripper_driver')     # gripper_driver/parameters.yaml
 
 
 BACKENDS = {'serial': serial_backend, 'sim': sim_backend}
@@ -121,7 +95,7 @@ class GripperDriverNode(LifecycleNode):
         # nothing is published once deactivate has returned.
         self._streaming_lock = threading.Lock()
         self._streaming = False
-        declare_parameters(self, PARAMETERS)     # (a bad one raises: destroy_node must work by now)
+        declare_parameters(self, SPEC)     # (a bad one raises: destroy_node must work by now)
         self.frame_id = self.param('frame_id')
         self.backend_name = self.param('backend') or ('serial' if self.param('port') else 'sim')
         self.description = None
@@ -179,7 +153,7 @@ class GripperDriverNode(LifecycleNode):
             raise BackendError('backend serial needs a port (e.g. -p port:=/dev/ttyACM0)')
         if self.backend_name not in BACKENDS:
             raise BackendError(f'unknown backend {self.backend_name!r}; expected one of {sorted(BACKENDS)}')
-        values = {name: self.param(name) for name in PARAMETERS}
+        values = {p.name: self.param(p.name) for p in SPEC}
         self.backend = BACKENDS[self.backend_name](
             self.description, values, self.grasp, logger=self.get_logger(),
             now_ns=lambda: self.get_clock().now().nanoseconds)

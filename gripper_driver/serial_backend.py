@@ -1,11 +1,13 @@
 """backend:=serial: a wire protocol over a SerialLink, behind the node's backend interface."""
 import math
 
+from msg_conventions.params import load_spec
+
 from .backend import ERROR, OK, WARN, BackendError, GraspCommand
 from .link import CONNECTED, SerialLink
 from .protocols import ProtocolError, make_protocol
 
-MAX_BAUD = 12_000_000      # the fastest USB-serial bridges (FTDI FT232H)
+MAX_BAUD = int(load_spec('gripper_driver')['baud'].bounds[1])   # the `baud` parameter's upper bound
 
 
 def check_baud(protocol, baud: int) -> int:

@@ -22,15 +22,6 @@ from .stamps import StampGuard
 # a goal PWM of 0.28 (250 of 885).
 SIM_TORQUE_PER_DUTY = GRIPPER_SETUP['compliant']['servo']['torque_limit'] / 0.28   # N·m per duty
 
-SIM_PARAMETERS = {
-    'sim_profile': ('hold', f'the simulated person: one of {list(PROFILES)}'),
-    'sim_seed': (0, 'seed of the simulated person, profile and sensor noise'),
-    'sim_realism': ('full', "'full', 'ideal', or a comma list of servo_dynamics, friction, noise, "
-                    'quantisation, person_variation'),
-    'sim_rate': (100.0, 'simulated sample rate [Hz]', (1.0, 1000.0, 'Hz')),
-    'sim_profile_period': (20.0, 'the profile repeats every this many seconds', (2.0, 3600.0, 's')),
-}
-
 
 class SimBackend:
 

@@ -1,9 +1,14 @@
 """Names and values of the interface contract (docs/interface.md): topics, frames, joints,
-wrench axes, the default gripper and the publishers' QoS. No other module spells them."""
+wrench axes, the default gripper and the publishers' QoS. No other module spells them, but
+for the defaults the nodes share: parameters.yaml beside this file holds those (params.py)."""
+from .params import SHARED_SPEC
 
 NAMESPACE = '/gripper'
-DEFAULT_FRAME = 'gripper_link'
-DEFAULT_GRIPPER = 'taislab_4f_compliant'
+DEFAULT_FRAME = SHARED_SPEC.default('frame_id')
+DEFAULT_GRIPPER = SHARED_SPEC.default('gripper')
+# [s] the age of the newest input a controller still acts on (the default of both
+# controllers' `max_input_age`); what must span it derives from it.
+MAX_INPUT_AGE = SHARED_SPEC.default('max_input_age')
 
 JOINT_STATES = 'joint_states'
 ACTUATOR_CURRENT = 'actuator_current'
@@ -33,10 +38,11 @@ WRENCH_UNITS = {'force_x': 'N', 'force_z': 'N', 'torque_z': 'N·m'}
 QOS_DEPTH = 10
 
 # The queue of a subscription to a per-sample topic (joint_states, interaction_wrench): the
-# samples the controller's max_input_age (0.1 s) spans at the fastest device (500 Hz). A
-# consumer held up for that long (a 2-core machine under load) then loses nothing that
-# reached it; a sample older than that the controller refuses anyway.
-SAMPLE_QUEUE_DEPTH = 50
+# samples MAX_INPUT_AGE spans at the fastest device (50 at 0.1 s). A consumer held up for
+# that long (a 2-core machine under load) then loses nothing that reached it; a sample older
+# than that the controller refuses anyway.
+FASTEST_SAMPLE_RATE = 500.0   # [Hz]
+SAMPLE_QUEUE_DEPTH = round(MAX_INPUT_AGE * FASTEST_SAMPLE_RATE)
 
 # Levels of diagnostic_msgs/DiagnosticStatus.
 OK, WARN, ERROR = 0, 1, 2

@@ -13,6 +13,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from . import names
+from .params import Parameter, ParameterError, Spec  # noqa: F401  (ParameterError: run_node's and the nodes')
 from .stamps import split_ns, stamp_to_ns  # noqa: F401  (stamp_to_ns: the nodes import it from here)
 
 
@@ -84,10 +85,48 @@ class Health:
         self._publisher.publish(array)
 
 
-class ParameterError(ValueError):
-    """A parameter value a node cannot start with: one line naming it and what it must be."""
+_TYPES = {'bool': ParameterType.PARAMETER_BOOL, 'int': ParameterType.PARAMETER_INTEGER,
+          'double': ParameterType.PARAMETER_DOUBLE, 'string': ParameterType.PARAMETER_STRING,
+          'bool_array': ParameterType.PARAMETER_BOOL_ARRAY, 'int_array': ParameterType.PARAMETER_INTEGER_ARRAY,
+          'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY,
+          'string_array': ParameterType.PARAMETER_STRING_ARRAY}
 
 
+def declare_parameters(node, spec: Spec) -> dict:
+    """Declare every parameter of `spec` (msg_conventions.params: the node's parameters.yaml);
+    return {name: value}.
+
+    Each is typed, described and read-only or not as the spec says; a number with bounds gets
+    them as the descriptor's range, so rclpy holds a run-time change of a writable one to
+    them. A given value of another type, not finite or outside the bounds is a ParameterError
+    naming the parameter and what it must be, where rclpy would raise a traceback; an integer
+    is accepted for a double (`force_limit:=50`).
+    """
+    return {parameter.name: _declare(node, parameter) for parameter in spec}
+
+
+def _declare(node, parameter: Parameter):
+    descriptor = ParameterDescriptor(name=parameter.name, type=_TYPES[parameter.type],
+                                     description=parameter.describe(), read_only=parameter.read_only)
+    if parameter.bounds is not None and parameter.type == 'double':
+        low, high = parameter.bounds
+        descriptor.floating_point_range = [FloatingPointRange(from_value=low, to_value=high)]
+    elif parameter.bounds is not None and parameter.type == 'int':
+        low, high = parameter.bounds
+        descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+    value = parameter.check(_given(node, parameter.name, parameter.default))
+    return node.declare_parameter(parameter.name, value, descriptor, ignore_override=True).value
+
+
+def _given(node, name: str, default):
+    """The value the user gave (command line, parameter file), else the default: read
+    through a declaration that accepts any type, then withdrawn."""
+    value = node.declare_parameter(name, default, ParameterDescriptor(name=name, dynamic_typing=True)).value
+    node.undeclare_parameter(name)
+    return value
+
+
+# The compliance controller's declaration, until it has its spec too.
 _SCALARS = {bool: (ParameterType.PARAMETER_BOOL, 'a boolean (true or false)'),
             int: (ParameterType.PARAMETER_INTEGER, 'an integer'),
             float: (ParameterType.PARAMETER_DOUBLE, 'a number (a double; an integer is accepted)'),
@@ -162,15 +201,7 @@ def declare_with_descriptor(node, name: str, default, descriptor: ParameterDescr
     return node.declare_parameter(name, value, descriptor, ignore_override=True).value
 
 
-def _given(node, name: str, default):
-    """The value the user gave (command line, parameter file), else the default: read
-    through a declaration that accepts any type, then withdrawn."""
-    value = node.declare_parameter(name, default, ParameterDescriptor(name=name, dynamic_typing=True)).value
-    node.undeclare_parameter(name)
-    return value
-
-
-def declare_parameters(node, parameters: dict) -> dict:
+def declare_parameter_tuples(node, parameters: dict) -> dict:
     """Declare a node's read-only parameters from {name: (default, description[, (low, high[,
     unit])])}; return {name: value}. See `declare_parameter`."""
     values = {}

@@ -19,6 +19,7 @@ from force_estimator.learned import ModelFileError
 from force_estimator.training import REGRESSOR_KINDS, TrainingError
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
+from msg_conventions.params import load_spec
 from phri_tools import synth
 from phri_tools.atomic import OutputError, atomic_output, check_output
 from phri_tools.bagio import BagError
@@ -54,7 +55,8 @@ def _add_estimator_options(parser, default_method='analytical'):
     parser.add_argument('--model', default='', help='model file from `phri train`')
     parser.add_argument('--filter', default='none', choices=FILTERS,
                         help="the estimator's output filter, as its `filter` parameter (default: %(default)s)")
-    parser.add_argument('--filter-window', type=int, default=5, metavar=f'1..{MAX_WINDOW}',
+    parser.add_argument('--filter-window', type=int, default=load_spec('force_estimator').default('filter_window'),
+                        metavar=f'1..{MAX_WINDOW}',
                         help='samples the moving average takes (default: %(default)s)')
 
 

@@ -1,5 +1,6 @@
-"""The default parameter files in config/ (installed to share/phri_gripper/config) are true:
-every node accepts its file, and the file holds exactly the node's declared defaults."""
+"""The default parameter files in config/ (installed to share/phri_gripper/config), generated
+from the specs (test_parameter_spec.py holds them equal), are what the nodes run with: every
+node accepts its file and then holds exactly the file's values."""
 import pytest
 import yaml
 
@@ -13,12 +14,11 @@ NODES = [('force_estimator', 'estimating the interaction wrench'),
 
 
 @pytest.mark.parametrize('name, ready', NODES)
-def test_parameter_file_holds_the_declared_defaults_and_is_accepted(name, ready):
+def test_a_node_accepts_its_parameter_file_and_holds_its_values(name, ready):
     path = REPO / 'config' / f'{name}.yaml'
     in_file = yaml.safe_load(path.read_text())[name]['ros__parameters']
-    for extra in ((), ('--params-file', str(path))):
-        with NodeProcess(f'{name}.node', extra_args=extra) as proc, TestNode() as tn:
-            assert proc.wait_for_output(ready), proc.text()
-            declared = node_parameters(tn, name)
-        assert proc.stop() == 0, proc.text()
-        assert declared == in_file, extra
+    with NodeProcess(f'{name}.node', extra_args=('--params-file', str(path))) as proc, TestNode() as tn:
+        assert proc.wait_for_output(ready), proc.text()
+        declared = node_parameters(tn, name)
+    assert proc.stop() == 0, proc.text()
+    assert declared == in_file
