@@ -44,9 +44,11 @@ whole recording with the same numbers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
+
+from msg_conventions.params import ParameterError, load_spec
 
 from .stability import envelope_violation
 
@@ -61,62 +63,46 @@ STOP_LINEAR_DECEL = 0.25 / STOP_TIME   # [m/s^2]
 STOP_ANGULAR_DECEL = 1.0 / STOP_TIME   # [rad/s^2]
 
 
-class ParameterError(ValueError):
-    """A parameter value outside its validated range; the message says which and why."""
+# The node's parameters (compliance_controller/parameters.yaml): the defaults and ranges of
+# ComplianceParams below and of safety.SafetyLimits. A per-axis field is the parameters
+# '{axis}.{field}', in AXES order.
+SPEC = load_spec('compliance_controller')
 
 
-@dataclass(frozen=True)
-class Range:
-    low: float
-    high: float
-    unit: str
-    doc: str
-
-    def check(self, name: str, value: float):
-        if not (math.isfinite(value) and self.low <= value <= self.high):
-            raise ParameterError(
-                f'{name} = {value} is outside its validated range [{self.low}, {self.high}] {self.unit}')
+def spec_default(field: str):
+    """The default of a field: its parameter's, or per axis the tuple of its axes' ones."""
+    if field in SPEC:
+        return SPEC.default(field)
+    return tuple(SPEC.default(f'{axis}.{field}') for axis in AXES)
 
 
-# Validated ranges, the single source of the node's parameter descriptors too.
-# Force axes in SI linear units, the torque axis in angular ones.
-AXIS_RANGES = {
-    'gain': {
-        # The highest gains the stability envelope allows (at a 50 Hz low-pass, no virtual
-        # mass); lower cut-offs and a virtual mass allow less (stability.py).
-        'force': Range(0.0, 0.0027, 'm/s/N', 'admittance gain: commanded speed per newton '
-                       '(with the low-pass and virtual mass, within the stability envelope)'),
-        'torque': Range(0.0, 0.043, 'rad/s/(N m)', 'admittance gain: commanded angular speed '
-                        'per newton-metre (within the stability envelope)'),
-    },
-    'deadband': {
-        'force': Range(0.0, 20.0, 'N', 'forces up to this magnitude command nothing'),
-        'torque': Range(0.0, 2.0, 'N m', 'torques up to this magnitude command nothing'),
-    },
-    'virtual_mass': {
-        'force': Range(0.0, 50.0, 'kg', 'virtual mass of the admittance (0: v = gain x force)'),
-        'torque': Range(0.0, 5.0, 'kg m^2', 'virtual inertia of the admittance (0: w = gain x torque)'),
-    },
-}
-RANGES = {
-    'lowpass_cutoff_hz': Range(0.5, 50.0, 'Hz', 'cut-off of the first-order low-pass on the wrench'),
-    'deadband_release': Range(0.1, 1.0, '1', 'a moving axis stops when its force falls below this '
-                              'fraction of its deadband (1: no hysteresis)'),
-    # ISO/TS 15066 and ISO 10218 collaborative hand guiding: at most 0.25 m/s.
-    'max_linear_speed': Range(0.001, 0.25, 'm/s', 'limit of the commanded linear speed (norm)'),
-    # A point of the forearm 0.25 m from the grasp (about the elbow) moves at
-    # omega x 0.25 m: 1 rad/s keeps it within the same 0.25 m/s.
-    'max_angular_speed': Range(0.001, 1.0, 'rad/s', 'limit of the commanded angular speed'),
-    'max_linear_accel': Range(0.01, 2.5, 'm/s^2', 'limit of the change of commanded linear velocity'),
-    'max_angular_accel': Range(0.01, 10.0, 'rad/s^2', 'limit of the change of commanded angular velocity'),
-    'max_travel': Range(0.01, 1.0, 'm', 'the arm moves at most this far from where it was enabled'),
-    'max_travel_angle': Range(0.01, math.pi, 'rad', 'the arm turns at most this far from where it '
-                              'was enabled'),
-}
+def spec_fields(cls) -> tuple[str, ...]:
+    """The fields of a dataclass that are the node's parameters (per axis or not)."""
+    return tuple(f.name for f in fields(cls) if f.init and (f.name in SPEC or f'{AXES[0]}.{f.name}' in SPEC))
 
 
-def axis_range(quantity: str, axis: str) -> Range:
-    return AXIS_RANGES[quantity]['torque' if axis.startswith('torque') else 'force']
+def check_fields(obj) -> None:
+    """ParameterError unless every parameter field of `obj` is within its spec's bounds."""
+    for name in spec_fields(type(obj)):
+        value = getattr(obj, name)
+        if name in SPEC:
+            SPEC[name].within(value)
+            continue
+        if SPEC[f'{AXES[0]}.{name}'].bounds is None:
+            continue
+        if len(value) != len(AXES):
+            raise ParameterError(f'{name} needs {len(AXES)} values ({AXES}), got {value}')
+        for axis, item in zip(AXES, value):
+            SPEC[f'{axis}.{name}'].within(item)
+
+
+def from_parameters(cls, values: dict):
+    """A dataclass from the node's parameter values ({name: value}, per-axis ones by axis)."""
+    def value(name):
+        if name not in SPEC:
+            return tuple(values[f'{axis}.{name}'] for axis in AXES)
+        return tuple(values[name]) if isinstance(values[name], list) else values[name]
+    return cls(**{name: value(name) for name in spec_fields(cls)})
 
 
 def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -132,27 +118,24 @@ def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
 class ComplianceParams:
     """Gains and limits, SI units; per-axis tuples are in AXES order.
 
-    Defaults: force x and torque z on, force z off (its estimate is not reliable enough,
-    Ruiz-Ruiz et al. 2022 Fig. 5b). Gains: 0.002 m/s/N and 0.03 rad/s/(N m), gain margin 2.2
-    and 2.3 against the envelope's stiffest person (5 kN/m, 50 ms delay; docs/stability.md):
-    10 N commands 0.02 m/s, 1 N m 0.03 rad/s. Deadbands just above the estimator's error
-    (Fx RMSE 1.2 N, Tz RMSE 0.07 N m): 1.5 N and 0.1 N m. Travel 0.3 m and 45 degrees.
+    Defaults and ranges are the node's parameters' (SPEC: compliance_controller/parameters.yaml,
+    which says why each default is what it is).
     """
 
-    enabled: tuple[bool, bool, bool] = (True, False, True)
-    gain: tuple[float, float, float] = (0.002, 0.002, 0.03)
-    deadband: tuple[float, float, float] = (1.5, 1.5, 0.1)
-    virtual_mass: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    lowpass_cutoff_hz: float = 5.0
-    deadband_release: float = 0.5
-    max_linear_speed: float = 0.2
-    max_angular_speed: float = 0.5
-    max_linear_accel: float = 1.0
-    max_angular_accel: float = 2.0
-    max_travel: float = 0.3
-    max_travel_angle: float = math.pi / 4
+    enabled: tuple[bool, bool, bool] = spec_default('enabled')
+    gain: tuple[float, float, float] = spec_default('gain')
+    deadband: tuple[float, float, float] = spec_default('deadband')
+    virtual_mass: tuple[float, float, float] = spec_default('virtual_mass')
+    lowpass_cutoff_hz: float = spec_default('lowpass_cutoff_hz')
+    deadband_release: float = spec_default('deadband_release')
+    max_linear_speed: float = spec_default('max_linear_speed')
+    max_angular_speed: float = spec_default('max_angular_speed')
+    max_linear_accel: float = spec_default('max_linear_accel')
+    max_angular_accel: float = spec_default('max_angular_accel')
+    max_travel: float = spec_default('max_travel')
+    max_travel_angle: float = spec_default('max_travel_angle')
     # roll, pitch, yaw [rad] of the gripper frame in the arm's command frame.
-    command_frame_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    command_frame_rpy: tuple[float, float, float] = tuple(spec_default('command_frame_rpy'))
     rotation: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -160,16 +143,9 @@ class ComplianceParams:
         object.__setattr__(self, 'rotation', rotation_from_rpy(*self.command_frame_rpy))
 
     def validate(self):
-        for quantity in AXIS_RANGES:
-            values = getattr(self, quantity)
-            if len(values) != len(AXES):
-                raise ParameterError(f'{quantity} needs {len(AXES)} values ({AXES}), got {values}')
-            for axis, value in zip(AXES, values):
-                axis_range(quantity, axis).check(f'{axis}.{quantity}', float(value))
-        for name, rng in RANGES.items():
-            rng.check(name, float(getattr(self, name)))
         if len(self.command_frame_rpy) != 3 or not all(map(math.isfinite, self.command_frame_rpy)):
             raise ParameterError(f'command_frame_rpy must be 3 finite angles, got {self.command_frame_rpy}')
+        check_fields(self)
         for axis, gain, mass in zip(AXES, self.gain, self.virtual_mass):
             violation = envelope_violation(axis, float(gain), float(self.lowpass_cutoff_hz), float(mass))
             if violation:

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import TwistStamped, WrenchStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
@@ -22,20 +22,18 @@ from msg_conventions.ros import (
     Health,
     RateMeter,
     contract_qos,
-    declare_parameter_tuples,
-    declare_with_descriptor,
+    declare_parameters,
     run_node,
     sample_queue_qos,
 )
 from msg_conventions.wire import VectorsWriter, WireError, decode_vectors
 
-from .law import AXES, AXIS_RANGES, RANGES, ComplianceLaw, ComplianceParams, ParameterError, axis_range
+from .law import AXES, SPEC, ComplianceLaw, ComplianceParams, ParameterError, from_parameters
 from .safety import (
     FAULTS,
     IMMEDIATE,
     LATCHED,
     RUNNING,
-    SAFETY_RANGES,
     STOPPING,
     SafetyLimits,
     Supervisor,
@@ -43,39 +41,6 @@ from .safety import (
 )
 
 TICK_PERIOD = 0.005   # [s] staleness, clock and publishers checked, stop ramps published, this often
-
-READ_ONLY = {
-    'gripper': (names.DEFAULT_GRIPPER, 'gripper description (accepted by every node; the '
-                'controller itself needs no gripper geometry)'),
-    'frame_id': (names.DEFAULT_FRAME, "frame_id of twist_cmd: the arm's command frame"),
-    'command_frame_rpy': ([0.0, 0.0, 0.0], 'roll, pitch, yaw [rad] of the gripper frame in the '
-                          'command frame (fixed rotation applied to the twist)'),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
-    'wrench_frame_id': (names.DEFAULT_FRAME, 'the only frame_id of interaction_wrench accepted'),
-}
-
-
-def _range_descriptor(name: str, rng) -> ParameterDescriptor:
-    return ParameterDescriptor(
-        name=name, type=ParameterType.PARAMETER_DOUBLE,
-        description=f'{rng.doc} [{rng.unit}]; run-time changes within [{rng.low}, {rng.high}]',
-        floating_point_range=[FloatingPointRange(from_value=rng.low, to_value=rng.high)])
-
-
-def tunable_parameters(params: ComplianceParams, limits: SafetyLimits):
-    """(name, default, descriptor) of every run-time tunable parameter."""
-    for i, axis in enumerate(AXES):
-        yield (f'{axis}.enabled', bool(params.enabled[i]),
-               ParameterDescriptor(description=f'command motion from {axis}'))
-        for quantity in AXIS_RANGES:
-            name = f'{axis}.{quantity}'
-            rng = axis_range(quantity, axis)
-            yield name, float(getattr(params, quantity)[i]), _range_descriptor(name, rng)
-    for name, rng in RANGES.items():
-        yield name, float(getattr(params, name)), _range_descriptor(name, rng)
-    for name, rng in SAFETY_RANGES.items():
-        yield name, float(getattr(limits, name)), _range_descriptor(name, rng)
-
 
 def twist_vector(msg: TwistStamped) -> np.ndarray:
     """The 6-vector [vx, vy, vz, wx, wy, wz] of a TwistStamped."""
@@ -87,11 +52,8 @@ class ComplianceControllerNode(Node):
 
     def __init__(self):
         super().__init__('compliance_controller')
-        declare_parameter_tuples(self, READ_ONLY)
-        self.tunable = []
-        for name, default, descriptor in tunable_parameters(ComplianceParams(), SafetyLimits()):
-            declare_with_descriptor(self, name, default, descriptor)
-            self.tunable.append(name)
+        declare_parameters(self, SPEC)       # compliance_controller/parameters.yaml
+        self.tunable = [p.name for p in SPEC if not p.read_only]
         self.frame_id = self.get_parameter('frame_id').value
         params, limits = self._build(self._values())
         self.supervisor = Supervisor(ComplianceLaw(params), limits,
@@ -135,14 +97,7 @@ class ComplianceControllerNode(Node):
 
     @staticmethod
     def _build(values: dict) -> tuple[ComplianceParams, SafetyLimits]:
-        per_axis = lambda quantity: tuple(values[f'{a}.{quantity}'] for a in AXES)  # noqa: E731
-        params = ComplianceParams(
-            enabled=per_axis('enabled'),
-            **{q: tuple(float(v) for v in per_axis(q)) for q in AXIS_RANGES},
-            **{name: float(values[name]) for name in RANGES},
-            command_frame_rpy=tuple(float(v) for v in values['command_frame_rpy']))
-        limits = SafetyLimits(**{name: float(values[name]) for name in SAFETY_RANGES})
-        return params, limits
+        return from_parameters(ComplianceParams, values), from_parameters(SafetyLimits, values)
 
     def on_set_parameters(self, changed) -> SetParametersResult:
         reason = self._refusal(changed)

@@ -42,7 +42,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .law import STOP_ANGULAR_DECEL, STOP_LINEAR_DECEL, ComplianceLaw, Range
+from .law import SPEC, STOP_ANGULAR_DECEL, STOP_LINEAR_DECEL, ComplianceLaw, check_fields, spec_default
 
 DISABLED, RUNNING, STOPPING, LATCHED = 'disabled', 'running', 'stopping', 'latched'
 
@@ -77,24 +77,16 @@ CLOCK_JUMP_TOLERANCE = 0.02            # [s] ROS clock against monotonic, betwee
 ENABLE_MIN_ACCEPTED = 5                # consecutive accepted wrenches before ~/enable true
 RINGING_GAIN_SCALE = 0.5               # the first ringing halves the gains, the second stops
 
-SAFETY_RANGES = {
-    'max_input_age': Range(0.02, 0.5, 's', 'a wrench older than this (stamp, ROS clock) is '
-                           'rejected; no accepted wrench for this long (receipt, monotonic) stops'),
-    'force_limit': Range(5.0, 140.0, 'N', 'a force norm beyond this latches a stop '
-                         '(ISO/TS 15066 lower arm: 160 N quasi-static)'),
-    'torque_limit': Range(0.1, 6.0, 'N m', 'a torque norm beyond this latches a stop'),
-}
-
-
 @dataclass(frozen=True)
 class SafetyLimits:
-    max_input_age: float = 0.1
-    force_limit: float = 60.0
-    torque_limit: float = 2.4
+    """The supervisor's limits; defaults and ranges are the node's parameters' (law.SPEC)."""
+
+    max_input_age: float = spec_default('max_input_age')
+    force_limit: float = spec_default('force_limit')
+    torque_limit: float = spec_default('torque_limit')
 
     def __post_init__(self):
-        for name, rng in SAFETY_RANGES.items():
-            rng.check(name, float(getattr(self, name)))
+        check_fields(self)
 
     def with_changes(self, **changes) -> SafetyLimits:
         return replace(self, **changes)
@@ -173,31 +165,26 @@ class RingingMonitor:
         return False
 
 
-LOOSER_WHEN_HIGHER = ('gain', 'virtual_mass', 'max_linear_speed', 'max_angular_speed',
-                      'max_linear_accel', 'max_angular_accel', 'max_input_age', 'force_limit',
-                      'torque_limit', 'max_travel', 'max_travel_angle')
-LOOSER_WHEN_LOWER = ('deadband', 'lowpass_cutoff_hz')
-LOOSER_WHEN_ON = ('enabled',)
-LOOSER_EITHER_WAY = ('deadband_release',)   # a stop threshold of the hysteresis: no safe side
-
-
 def loosening(old: dict, new: dict) -> list[str]:
     """Why each changed parameter in `new` loosens safety against `old` (empty: it tightens
-    or keeps it). Names are the node's: per-axis ones as 'force_x.gain'."""
+    or keeps it), by the direction its spec says loosens (`loosens`). Names are the node's:
+    per-axis ones as 'force_x.gain'."""
     reasons = []
     for name, value in new.items():
         before = old.get(name)
-        if before is None or value == before:
+        if before is None or value == before or name not in SPEC:
             continue
-        quantity = name.rsplit('.', 1)[-1]
-        if quantity in LOOSER_WHEN_HIGHER and value > before:
+        direction = SPEC[name].loosens
+        if direction == 'higher' and value > before:
             reasons.append(f'{name} {before} -> {value} raises a limit')
-        elif quantity in LOOSER_WHEN_LOWER and value < before:
-            what = 'adds lag' if quantity == 'lowpass_cutoff_hz' else 'narrows a deadband'
+        elif direction == 'lower' and value < before:
+            what = 'adds lag' if SPEC[name].unit == 'Hz' else 'lowers a threshold'   # a cut-off: lag
             reasons.append(f'{name} {before} -> {value} {what}')
-        elif quantity in LOOSER_WHEN_ON and value and not before:
-            reasons.append(f'{name} switches an axis on')
-        elif quantity in LOOSER_EITHER_WAY:
+        elif direction == 'switching_on' and value and not before:
+            reasons.append(f'{name} switches it on')
+        elif direction == 'switching_off' and before and not value:
+            reasons.append(f'{name} switches it off')
+        elif direction == 'any_change':
             reasons.append(f'{name} {before} -> {value} moves a stop threshold')
     return reasons
 

@@ -1,5 +1,6 @@
-# Default parameters of compliance_controller (the values the node declares), for
-# `--ros-args --params-file`. Descriptions, units and ranges: `ros2 param describe`.
+# Generated from compliance_controller/parameters.yaml by `python -m msg_conventions.params --write`:
+# the node's defaults, for `--ros-args --params-file`. Descriptions, units and
+# ranges: `ros2 param describe`, or docs/compliance_controller.md.
 compliance_controller:
   ros__parameters:
     command_frame_rpy:

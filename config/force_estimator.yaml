@@ -1,6 +1,6 @@
-# Generated from force_estimator/parameters.yaml by `python -m msg_conventions.params --write`: the
-# node's defaults, for `--ros-args --params-file`. Descriptions, units and ranges:
-# `ros2 param describe`, or docs/force_estimator.md.
+# Generated from force_estimator/parameters.yaml by `python -m msg_conventions.params --write`:
+# the node's defaults, for `--ros-args --params-file`. Descriptions, units and
+# ranges: `ros2 param describe`, or docs/force_estimator.md.
 force_estimator:
   ros__parameters:
     diagnostics_period: 1.0

@@ -1,6 +1,6 @@
-# Generated from grip_controller/parameters.yaml by `python -m msg_conventions.params --write`: the
-# node's defaults, for `--ros-args --params-file`. Descriptions, units and ranges:
-# `ros2 param describe`, or docs/grip_controller.md.
+# Generated from grip_controller/parameters.yaml by `python -m msg_conventions.params --write`:
+# the node's defaults, for `--ros-args --params-file`. Descriptions, units and
+# ranges: `ros2 param describe`, or docs/grip_controller.md.
 grip_controller:
   ros__parameters:
     band_loose: 0.95

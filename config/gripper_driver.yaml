@@ -1,6 +1,6 @@
-# Generated from gripper_driver/parameters.yaml by `python -m msg_conventions.params --write`: the
-# node's defaults, for `--ros-args --params-file`. Descriptions, units and ranges:
-# `ros2 param describe`, or docs/driver.md.
+# Generated from gripper_driver/parameters.yaml by `python -m msg_conventions.params --write`:
+# the node's defaults, for `--ros-args --params-file`. Descriptions, units and
+# ranges: `ros2 param describe`, or docs/driver.md.
 gripper_driver:
   ros__parameters:
     autostart: true

@@ -248,9 +248,9 @@ def repository_specs(repo: Path = REPO) -> list[tuple[str, Spec]]:
 
 
 def config_text(spec: Spec, doc: str) -> str:
-    header = (f'# Generated from {spec.source} by `python -m msg_conventions.params --write`: the\n'
-              f"# node's defaults, for `--ros-args --params-file`. Descriptions, units and ranges:\n"
-              f'# `ros2 param describe`, or {doc}.\n')
+    header = (f'# Generated from {spec.source} by `python -m msg_conventions.params --write`:\n'
+              f"# the node's defaults, for `--ros-args --params-file`. Descriptions, units and\n"
+              f'# ranges: `ros2 param describe`, or {doc}.\n')
     body = {spec.node: {'ros__parameters': spec.defaults()}}
     return header + yaml.safe_dump(body, default_flow_style=False, sort_keys=True)
 
@@ -267,24 +267,36 @@ def _value(value) -> str:
     return str(value)
 
 
+LOOSER = {'higher': 'higher loosens safety', 'lower': 'lower loosens safety',
+          'switching_on': 'on loosens safety', 'switching_off': 'off loosens safety',
+          'any_change': 'any change loosens safety'}
+
+
 def _meaning(p: Parameter) -> str:
-    text = p.description.rstrip('.')
+    text = p.description
     if p.choices:
         text += f'; one of {", ".join(f"`{_value(c)}`" for c in p.choices)}'
-    if not p.read_only:
-        text += '; changeable at run time' + (f' (loosens safety: {p.loosens})' if p.loosens else '')
-    return text.replace('|', '\\|').replace('\n', ' ')
+    return text.replace('|', '\\|')
+
+
+def _run_time(p: Parameter) -> str:
+    return 'no' if p.read_only else f'yes{"; " + LOOSER[p.loosens] if p.loosens else ""}'
 
 
 def table(spec: Spec) -> str:
-    rows = ['| parameter | default | range | meaning |', '|---|---|---|---|']
+    """The node's parameters as a markdown table (a run-time column if any is writable)."""
+    writable = any(not p.read_only for p in spec)
+    rows = ['| parameter | default | range | ' + ('run time | ' if writable else '') + 'meaning |',
+            '|---|---|---|' + ('---|' if writable else '') + '---|']
     for p in spec:
         low, high = p.bounds or (None, None)
         if p.type == 'int' and p.bounds:
             low, high = int(low), int(high)
         span = '' if p.bounds is None else f'[{_value(low)}, {_value(high)}]'
-        unit = f' {p.unit}' if p.unit and p.unit != '1' else ''
-        rows.append(f'| `{p.name}` | `{_value(p.default)}` | {span}{unit if span else unit.strip()} | {_meaning(p)} |')
+        unit = p.unit if p.unit != '1' else ''
+        span = f'{span} {unit}'.strip()
+        rows.append(f'| `{p.name}` | `{_value(p.default)}` | {span} | ' + (f'{_run_time(p)} | ' if writable else '')
+                    + f'{_meaning(p)} |')
     return '\n'.join(rows)
 
 

@@ -558,9 +558,9 @@ def test_limits_changed_at_run_time_apply_to_the_next_wrench():
 @pytest.mark.parametrize('name, value', [('max_input_age', 1.0), ('force_limit', 200.0),
                                          ('torque_limit', math.nan)])
 def test_safety_limits_out_of_range_are_refused_with_their_name(name, value):
-    with pytest.raises(ParameterError, match=f'^{name} = '):
+    with pytest.raises(ParameterError, match=f"^parameter '{name}': must be within"):
         SafetyLimits(**{name: value})
-    with pytest.raises(ParameterError, match=f'^{name} = '):
+    with pytest.raises(ParameterError, match=f"^parameter '{name}': must be within"):
         LIMITS.with_changes(**{name: value})
 
 

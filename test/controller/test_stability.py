@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from compliance_controller import stability as st
-from compliance_controller.law import AXIS_RANGES, ComplianceLaw, ComplianceParams
+from compliance_controller.law import SPEC, ComplianceLaw, ComplianceParams
 from compliance_controller.safety import FORCE_LIMIT, LATCHED, OSCILLATION, RUNNING, SafetyLimits, Supervisor
 from test.support.closed_loop import ArmPersonLoop, PersonAxis, run_supervised
 
@@ -47,7 +47,7 @@ def test_the_gain_margin_is_where_the_loop_really_goes_unstable():
 
 
 def test_the_gain_ranges_are_the_envelope_s_highest_gains():
-    force, torque = AXIS_RANGES['gain']['force'].high, AXIS_RANGES['gain']['torque'].high
+    force, torque = SPEC['force_x.gain'].bounds[1], SPEC['torque_z.gain'].bounds[1]
     assert force <= st.max_gain(50.0, 0.0, False) < force * 1.01
     assert torque <= st.max_gain(50.0, 0.0, True) < torque * 1.01
 

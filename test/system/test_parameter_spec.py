@@ -89,3 +89,23 @@ def test_a_value_of_another_type_or_outside_the_bounds_is_one_line(value, messag
         p.check(value)
     assert str(raised.value) == message
     assert p.check(2) == 2.0 and type(p.check(2)) is float
+
+
+def test_every_run_time_parameter_of_the_controller_says_which_change_loosens_safety():
+    from compliance_controller.law import SPEC
+    writable = [p.name for p in SPEC if not p.read_only]
+    assert writable and all(SPEC[name].loosens for name in writable)
+
+
+def test_the_controller_cores_hold_every_run_time_parameter_with_the_spec_default():
+    from compliance_controller.law import AXES, SPEC, ComplianceParams, spec_fields
+    from compliance_controller.safety import SafetyLimits
+    held = {}
+    for core in (ComplianceParams(), SafetyLimits()):
+        for name in spec_fields(type(core)):
+            value = getattr(core, name)
+            held.update({name: value} if name in SPEC else {f'{a}.{name}': v for a, v in zip(AXES, value)})
+    writable = {p.name for p in SPEC if not p.read_only}
+    assert writable <= set(held), f'run-time parameters no core holds: {sorted(writable - set(held))}'
+    for name, value in held.items():
+        assert value == pytest.approx(SPEC.default(name)), name

@@ -1,0 +1,201 @@
+# The parameters of compliance_controller (msg_conventions/params.py says the fields). The
+# law's and the supervisor's dataclasses (law.ComplianceParams, safety.SafetyLimits) take
+# their defaults and ranges from here. A writable one changes at run time within its bounds
+# and the stability envelope (stability.py); while enabled only a change that does not
+# loosen safety (`loosens`: which direction does) is taken.
+# Force axes in SI linear units, the torque axis in angular ones.
+compliance_controller:
+  gripper:
+    description: >-
+      gripper description (accepted by every node; the controller itself needs no gripper
+      geometry)
+  frame_id:
+    description: "frame_id of twist_cmd: the arm's command frame"
+  command_frame_rpy:
+    type: double_array
+    default_value: [0.0, 0.0, 0.0]
+    description: >-
+      roll, pitch, yaw [rad] of the gripper frame in the command frame (fixed rotation
+      applied to the twist)
+    read_only: true
+  diagnostics_period: {}
+  wrench_frame_id:
+    type: string
+    default_value: gripper_link
+    description: the only frame_id of interaction_wrench accepted
+    read_only: true
+  force_x:
+    enabled:
+      type: bool
+      default_value: true
+      description: command motion from force_x
+      loosens: switching_on
+    # The bounds: the highest gains the stability envelope allows (at a 50 Hz low-pass, no
+    # virtual mass); lower cut-offs and a virtual mass allow less (stability.py). The
+    # defaults, 0.002 m/s/N and 0.03 rad/s/(N m), have a gain margin of 2.2 and 2.3 against
+    # the envelope's stiffest person (5 kN/m, 50 ms delay; docs/stability.md): 10 N commands
+    # 0.02 m/s, 1 N m 0.03 rad/s.
+    gain: &force_gain
+      type: double
+      default_value: 0.002
+      description: >-
+        admittance gain: commanded speed per newton (with the low-pass and virtual mass,
+        within the stability envelope)
+      unit: m/s/N
+      loosens: higher
+      validation:
+        bounds<>: [0.0, 0.0027]
+    # The deadbands' defaults sit just above the estimator's error (Fx RMSE 1.2 N, Tz RMSE
+    # 0.07 N m): 1.5 N and 0.1 N m.
+    deadband: &force_deadband
+      type: double
+      default_value: 1.5
+      description: forces up to this magnitude command nothing
+      unit: N
+      loosens: lower
+      validation:
+        bounds<>: [0.0, 20.0]
+    virtual_mass: &force_mass
+      type: double
+      default_value: 0.0
+      description: 'virtual mass of the admittance (0: v = gain x force)'
+      unit: kg
+      loosens: higher
+      validation:
+        bounds<>: [0.0, 50.0]
+  force_z:
+    enabled:
+      type: bool
+      # off: the estimate of force z is not reliable enough (Ruiz-Ruiz et al. 2022, Fig. 5b)
+      default_value: false
+      description: command motion from force_z
+      loosens: switching_on
+    gain: *force_gain
+    deadband: *force_deadband
+    virtual_mass: *force_mass
+  torque_z:
+    enabled:
+      type: bool
+      default_value: true
+      description: command motion from torque_z
+      loosens: switching_on
+    gain:
+      type: double
+      default_value: 0.03
+      description: >-
+        admittance gain: commanded angular speed per newton-metre (within the stability
+        envelope)
+      unit: rad/s/(N m)
+      loosens: higher
+      validation:
+        bounds<>: [0.0, 0.043]
+    deadband:
+      type: double
+      default_value: 0.1
+      description: torques up to this magnitude command nothing
+      unit: N m
+      loosens: lower
+      validation:
+        bounds<>: [0.0, 2.0]
+    virtual_mass:
+      type: double
+      default_value: 0.0
+      description: 'virtual inertia of the admittance (0: w = gain x torque)'
+      unit: kg m^2
+      loosens: higher
+      validation:
+        bounds<>: [0.0, 5.0]
+  lowpass_cutoff_hz:
+    type: double
+    default_value: 5.0
+    description: cut-off of the first-order low-pass on the wrench
+    unit: Hz
+    loosens: lower
+    validation:
+      bounds<>: [0.5, 50.0]
+  deadband_release:
+    type: double
+    default_value: 0.5
+    description: >-
+      a moving axis stops when its force falls below this fraction of its deadband (1: no
+      hysteresis)
+    unit: '1'
+    # a stop threshold of the hysteresis: no safe side
+    loosens: any_change
+    validation:
+      bounds<>: [0.1, 1.0]
+  max_linear_speed:
+    type: double
+    default_value: 0.2
+    description: limit of the commanded linear speed (norm)
+    unit: m/s
+    loosens: higher
+    validation:
+      # ISO/TS 15066 and ISO 10218 collaborative hand guiding: at most 0.25 m/s.
+      bounds<>: [0.001, 0.25]
+  max_angular_speed:
+    type: double
+    default_value: 0.5
+    description: limit of the commanded angular speed
+    unit: rad/s
+    loosens: higher
+    validation:
+      # A point of the forearm 0.25 m from the grasp (about the elbow) moves at
+      # omega x 0.25 m: 1 rad/s keeps it within the same 0.25 m/s.
+      bounds<>: [0.001, 1.0]
+  max_linear_accel:
+    type: double
+    default_value: 1.0
+    description: limit of the change of commanded linear velocity
+    unit: m/s^2
+    loosens: higher
+    validation:
+      bounds<>: [0.01, 2.5]
+  max_angular_accel:
+    type: double
+    default_value: 2.0
+    description: limit of the change of commanded angular velocity
+    unit: rad/s^2
+    loosens: higher
+    validation:
+      bounds<>: [0.01, 10.0]
+  max_travel:
+    type: double
+    default_value: 0.3
+    description: the arm moves at most this far from where it was enabled
+    unit: m
+    loosens: higher
+    validation:
+      bounds<>: [0.01, 1.0]
+  max_travel_angle:
+    type: double
+    default_value: 0.7853981633974483    # 45 degrees
+    description: the arm turns at most this far from where it was enabled
+    unit: rad
+    loosens: higher
+    validation:
+      bounds<>: [0.01, 3.141592653589793]
+  max_input_age:
+    description: >-
+      a wrench older than this (stamp, ROS clock) is rejected; no accepted wrench for this
+      long (receipt, monotonic) stops
+    read_only: false
+    loosens: higher
+    validation:
+      bounds<>: [0.02, 0.5]
+  force_limit:
+    type: double
+    default_value: 60.0
+    description: 'a force norm beyond this latches a stop (ISO/TS 15066 lower arm: 160 N quasi-static)'
+    unit: N
+    loosens: higher
+    validation:
+      bounds<>: [5.0, 140.0]
+  torque_limit:
+    type: double
+    default_value: 2.4
+    description: a torque norm beyond this latches a stop
+    unit: N m
+    loosens: higher
+    validation:
+      bounds<>: [0.1, 6.0]
