@@ -1,8 +1,8 @@
 """Each node's parameters, written once: `<package>/parameters.yaml`, read by `load_spec`.
 
 The file has the shape of generate_parameter_library's (which ros2_controllers use): under
-the node's name one entry per parameter; a mapping without `type` is a namespace
-(`force_x: {gain: {...}}` is the parameter `force_x.gain`). An entry's fields:
+the node's name one entry per parameter; a mapping with none of the fields below is a
+namespace (`force_x: {gain: {...}}` is the parameter `force_x.gain`). An entry's fields:
 
     type           bool, int, double, string, or one of them with _array (bool_array, ...)
     default_value  the default: written here and nowhere else
@@ -24,7 +24,8 @@ A value is checked by `Parameter.check`: the declared type (an integer is accept
 double), finite, within the bounds; a ParameterError is one line naming the parameter and
 what it must be. Pure Python: the declaration on a node is `msg_conventions.ros.declare_parameters`;
 `python -m msg_conventions.params --write` writes config/<node>.yaml and the parameter tables
-of README.md and docs/ from the specs, `--check` lists those that differ.
+of README.md and docs/ (between `<!-- parameters: <node> ... -->` and its end marker;
+`summary` is the table of every node) from the specs; `--check` exits 1 if one differs.
 """
 from __future__ import annotations
 
@@ -47,7 +48,6 @@ WORDS = {'bool': 'a boolean (true or false)', 'int': 'an integer',
 FIELDS = {'type', 'default_value', 'description', 'read_only', 'validation', 'unit', 'loosens'}
 VALIDATIONS = {'bounds<>', 'one_of<>'}
 LOOSENS = ('higher', 'lower', 'switching_on', 'switching_off', 'any_change')
-SHARED = 'shared'
 
 
 class ParameterError(ValueError):

@@ -102,6 +102,9 @@ def declare_parameters(node, spec: Spec) -> dict:
     naming the parameter and what it must be, where rclpy would raise a traceback; an integer
     is accepted for a double (`force_limit:=50`).
     """
+    if not isinstance(spec, Spec):
+        raise TypeError('declare_parameters takes a node\'s spec: msg_conventions.params.load_spec(\'<package>\') '
+                        'of its <package>/parameters.yaml (docs/architecture.md)')
     return {parameter.name: _declare(node, parameter) for parameter in spec}
 
 
