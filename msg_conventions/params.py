@@ -301,13 +301,15 @@ def table(spec: Spec) -> str:
 
 
 def _grouped(spec: Spec) -> str:
-    """The parameter names, a namespace's as `force_x.{enabled, gain}`."""
-    groups: dict[str, list[str]] = {}
+    """The parameter names in order, a namespace's run of them as `force_x.{enabled, gain}`."""
+    runs: list[tuple[str, list[str]]] = []
     for p in spec:
         head, _, tail = p.name.rpartition('.')
-        groups.setdefault(head, []).append(tail)
-    return ', '.join(f'`{head}.{{{", ".join(tails)}}}`' if head else ', '.join(f'`{t}`' for t in tails)
-                     for head, tails in groups.items())
+        if head and runs and runs[-1][0] == head:
+            runs[-1][1].append(tail)
+        else:
+            runs.append((head, [tail]))
+    return ', '.join(f'`{head}.{{{", ".join(tails)}}}`' if head else f'`{tails[0]}`' for head, tails in runs)
 
 
 def summary(specs, docs: dict[str, str]) -> str:
