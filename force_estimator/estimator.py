@@ -12,6 +12,7 @@ import numpy as np
 
 from gripper_model.description import GripperDescription, SignalLimits
 from msg_conventions.names import JOINT_ROLES
+from msg_conventions.params import load_spec
 
 from .analytical import AnalyticalModel
 from .filters import NoFilter
@@ -127,10 +128,13 @@ def make_model(description: GripperDescription, method: str, model_path: str = '
     return model
 
 
+TARE_WINDOW = load_spec('force_estimator').default('tare_window')   # the node's default
+
+
 class WrenchEstimator:
     """Validates samples, estimates their wrench, filters it and applies the tare offset."""
 
-    def __init__(self, model: WrenchModel, tare_window: int = 10, contact_threshold: float | None = None,
+    def __init__(self, model: WrenchModel, tare_window: int = TARE_WINDOW, contact_threshold: float | None = None,
                  output_filter=None):
         self.model = model
         self.filter = output_filter or NoFilter()

@@ -11,6 +11,7 @@ import numpy as np
 
 # Diagnostic levels, the same numbers as diagnostic_msgs/DiagnosticStatus.
 from msg_conventions.names import ERROR, OK, WARN  # noqa: F401  (re-exported for the backends)
+from msg_conventions.params import load_spec
 
 
 class BackendError(RuntimeError):
@@ -43,14 +44,18 @@ class Sample:
     true_limb_pose: np.ndarray | None = None
 
 
+_DEFAULTS = load_spec('gripper_driver').defaults()
+
+
 @dataclass(frozen=True)
 class GraspCommand:
     """What ~/grip sends: close by goal PWM (duty ratio) or by a current limit [A]; open by PWM."""
 
-    close_mode: str = 'pwm'          # 'pwm' or 'current'
-    close_pwm: float = 0.28          # 250 of the XC430's 885: the constant PWM of Ruiz-Ruiz et al.
-    close_current: float = 0.5
-    open_pwm: float = 0.15
+    # The defaults are the node's (gripper_driver/parameters.yaml).
+    close_mode: str = _DEFAULTS['close_mode']          # 'pwm' or 'current'
+    close_pwm: float = _DEFAULTS['close_pwm']          # 250 of the XC430's 885: Ruiz-Ruiz et al.'s
+    close_current: float = _DEFAULTS['close_current']
+    open_pwm: float = _DEFAULTS['open_pwm']
 
     def __post_init__(self):
         if self.close_mode not in ('pwm', 'current'):

@@ -23,6 +23,8 @@ import time
 
 import serial
 
+from msg_conventions.params import load_spec
+
 from .backend import Sample
 from .protocols.drops import BENIGN
 from .stamps import CLOCK_WENT_BACK, StampGuard
@@ -52,10 +54,14 @@ def _read_available(fd: int, timeout: float) -> bytes:
     return data
 
 
+_DEFAULTS = load_spec('gripper_driver').defaults()   # gripper_driver/parameters.yaml
+
+
 class SerialLink:
 
     def __init__(self, port: str, baud: int, protocol, on_sample, logger=None,
-                 now_ns=time.time_ns, reconnect_period: float = 0.5, silence_timeout: float = 1.0,
+                 now_ns=time.time_ns, reconnect_period: float = _DEFAULTS['reconnect_period'],
+                 silence_timeout: float = _DEFAULTS['silence_timeout'],
                  read_timeout: float = 0.02):
         self.port = port
         self.baud = baud

@@ -6,6 +6,7 @@ from msg_conventions.params import load_spec
 from .backend import ERROR, OK, WARN, BackendError, GraspCommand
 from .link import CONNECTED, SerialLink
 from .protocols import ProtocolError, make_protocol
+from .protocols.framed import HEARTBEAT_TIMEOUT
 
 MAX_BAUD = int(load_spec('gripper_driver')['baud'].bounds[1])   # the `baud` parameter's upper bound
 
@@ -25,7 +26,7 @@ def check_baud(protocol, baud: int) -> int:
 class SerialBackend:
 
     def __init__(self, protocol_name: str, n_fingers: int, port: str, baud: int,
-                 grasp: GraspCommand, logger=None, now_ns=None, heartbeat_timeout: float = 0.5,
+                 grasp: GraspCommand, logger=None, now_ns=None, heartbeat_timeout: float = HEARTBEAT_TIMEOUT,
                  limits=None, **link_options):
         self.grasp = grasp
         try:

@@ -12,15 +12,15 @@ simulated servos' torque limit: duty × SIM_TORQUE_PER_DUTY.
 import threading
 import time
 
-from .backend import ERROR, OK, WARN, BackendError, Sample
+from .backend import ERROR, OK, WARN, BackendError, GraspCommand, Sample
 from .sim import PROFILES, GraspSimulator, Profile, Realism, SimulationError
 from .sim.simulator import GRIPPER_SETUP
 from .stamps import StampGuard
 
 # The simulator's servo calibration: its closed grasp, 0.18 N·m (the torque the recordings'
-# actuator angles imply, docs/simulator.md), is what the driver's default grasp commands,
-# a goal PWM of 0.28 (250 of 885).
-SIM_TORQUE_PER_DUTY = GRIPPER_SETUP['compliant']['servo']['torque_limit'] / 0.28   # N·m per duty
+# actuator angles imply, docs/simulator.md), is what the driver's default grasp commands
+# (its close_pwm).
+SIM_TORQUE_PER_DUTY = GRIPPER_SETUP['compliant']['servo']['torque_limit'] / GraspCommand().close_pwm   # N·m/duty
 
 
 class SimBackend:

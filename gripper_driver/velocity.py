@@ -12,11 +12,16 @@ a device restart): differencing across it would invent a velocity.
 """
 import numpy as np
 
+from msg_conventions.params import load_spec
+
+# The driver's velocity_window and velocity_max_gap (gripper_driver/parameters.yaml).
+WINDOW, MAX_GAP = (load_spec('gripper_driver').default(name) for name in ('velocity_window', 'velocity_max_gap'))
+
 
 class VelocityFilter:
     """Online form: one sample at a time."""
 
-    def __init__(self, window: int = 3, max_gap: float = 0.1):
+    def __init__(self, window: int = WINDOW, max_gap: float = MAX_GAP):
         if window < 1:
             raise ValueError(f'window must be >= 1, got {window}')
         self.window = window
@@ -43,7 +48,7 @@ class VelocityFilter:
         return sum(self._differences) / len(self._differences)
 
 
-def filtered_velocity(t, x, window: int = 3, max_gap: float = 0.1) -> np.ndarray:
+def filtered_velocity(t, x, window: int = WINDOW, max_gap: float = MAX_GAP) -> np.ndarray:
     """Offline form on a whole recording: t (n,), x (n, ...) -> (n, ...), NaN where the
     online filter returns None. Bit-for-bit the numbers of VelocityFilter, sample by sample
     (the differences are summed oldest first, as the online filter does)."""

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msg_conventions.params import load_spec
+
 from .base import Decoded, ProtocolError
 from .drops import DropCounter, implausible
 
@@ -230,12 +232,16 @@ def describe_status(status: int) -> str:
     return ', '.join(words)
 
 
+# [s] the driver's heartbeat_timeout default (gripper_driver/parameters.yaml)
+HEARTBEAT_TIMEOUT = load_spec('gripper_driver').default('heartbeat_timeout')
+
+
 class PhriFrameV1:
     name = 'phri_frame_v1'
     default_baud = 1000000
     nominal_period = 0.002
 
-    def __init__(self, n_fingers: int, heartbeat_timeout: float = 0.5, limits=None):
+    def __init__(self, n_fingers: int, heartbeat_timeout: float = HEARTBEAT_TIMEOUT, limits=None):
         if not 1 <= n_fingers <= 12:
             raise ProtocolError(f'{self.name} carries 1 to 12 fingers per frame, not {n_fingers}')
         self.n_fingers = n_fingers
