@@ -31,6 +31,8 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>xacro</exec_depend>
+  <!-- arm_sim: MuJoCo (the physics of the simulated Panda). Its PyPI package has no rosdep key:
+       after rosdep install, pip install mujoco==4.2.0 (README.md, "On a robot PC") -->
   <!-- rosbags (the bags' reader and writer, for the phri tool) has no rosdep key:
        after rosdep install, pip install rosbags==0.11.9 (README.md, "On a robot PC") -->
 

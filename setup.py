@@ -16,6 +16,7 @@ setup(
         'phri_tools', 'phri_tools.*',
         'phri_live', 'phri_live.*',
         'gripper_driver', 'gripper_driver.*',
+        'arm_sim', 'arm_sim.*',
     ]),
     # each node's parameter spec (msg_conventions.params), read beside its package
     package_data={'': ['parameters.yaml']},
@@ -45,6 +46,7 @@ setup(
             'phri = phri_live.cli:main',
             'compliance_controller = compliance_controller.node:main',
             'grip_controller = grip_controller.node:main',
+            'arm_sim = arm_sim.node:main',
         ],
     },
 )

@@ -23,5 +23,6 @@ gripper_driver:
     sim_rate: 100.0
     sim_realism: full
     sim_seed: 0
+    sim_wrench_timeout: 0.1
     velocity_max_gap: 0.1
     velocity_window: 3

@@ -64,6 +64,7 @@ from msg_conventions.ros import (
     pose_msg,
     run_node,
     sensor_qos_overrides,
+    stamp_to_ns,
 )
 from msg_conventions.wire import JointStateWriter, VectorsWriter
 
@@ -72,7 +73,7 @@ from .grip_command import GripCommandRefused, GripGate
 from .joints import JointCompleter
 from .protocols.drops import implausible
 from .serial_backend import serial_backend
-from .sim_backend import sim_backend
+from .sim_backend import TOPIC, sim_backend
 from .velocity import VelocityFilter
 
 SPEC = load_spec('gripper_driver')     # gripper_driver/parameters.yaml
@@ -108,6 +109,7 @@ class GripperDriverNode(LifecycleNode):
         self._rate = RateMeter()
         self.create_service(SetBool, '~/grip', self.on_grip)
         self.grip_gate = None
+        self.person_subscription = None     # sim_profile topic: the person's wrench (arm_sim)
         self.grip_refused: dict[str, int] = {}
         self.create_subscription(JointState, names.GRIP_CMD, self.on_grip_cmd, contract_qos())
         self.health = Health(self, 'driver', self.param('diagnostics_period'), self.report)
@@ -165,6 +167,9 @@ class GripperDriverNode(LifecycleNode):
         self.limb_truth = (self.sensor_publisher(PoseStamped, names.GROUND_TRUTH_LIMB_POSE)
                            if self.backend_name == 'sim' else None)
         self.grip_gate = GripGate(self.description, closed=(self.backend_name == 'sim'))
+        if self.backend_name == 'sim' and self.param('sim_profile') == TOPIC:
+            self.person_subscription = self.create_subscription(
+                WrenchStamped, names.PERSON_WRENCH, self.on_person_wrench, contract_qos())
         self.backend.start(self.on_sample)
 
     def new_velocity_filter(self) -> VelocityFilter:
@@ -220,6 +225,9 @@ class GripperDriverNode(LifecycleNode):
         if self.backend is not None:
             self.backend.stop()
             self.backend = None
+        if self.person_subscription is not None:
+            self.destroy_subscription(self.person_subscription)
+            self.person_subscription = None
         for publisher in self.publishers_:
             self.destroy_lifecycle_publisher(publisher)
         self.publishers_ = []
@@ -286,6 +294,17 @@ class GripperDriverNode(LifecycleNode):
             response.success, response.message = False, str(exc)
             self.get_logger().warning(f'~/grip {request.data} failed: {exc}')
         return response
+
+    def on_person_wrench(self, msg: WrenchStamped):
+        """sim_profile topic: the simulated person's wrench on the grasp, for the simulator."""
+        if msg.header.frame_id != self.frame_id:
+            return self.drop('person_wrench_frame', f'a person/wrench in {msg.header.frame_id!r}, '
+                             f'not {self.frame_id!r}: not applied')
+        w = msg.wrench
+        try:
+            self.backend.set_person_wrench(stamp_to_ns(msg.header.stamp), (w.force.x, w.force.z, w.torque.z))
+        except ValueError as exc:
+            self.drop('person_wrench_non_finite', str(exc))
 
     def on_grip_cmd(self, msg: JointState):
         try:

@@ -108,10 +108,12 @@ gripper_driver:
   sim_profile:
     type: string
     default_value: hold
-    description: the simulated person
+    description: >-
+      the simulated person; topic: their wrench from the person/wrench topic (arm_sim) instead
+      of a built-in profile
     read_only: true
     validation:
-      one_of<>: [[hold, push_x, twist, push_z, cross, circle, pull_free]]
+      one_of<>: [[hold, push_x, twist, push_z, cross, circle, pull_free, topic]]
   sim_seed:
     type: int
     default_value: 0
@@ -140,3 +142,11 @@ gripper_driver:
     unit: s
     validation:
       bounds<>: [2.0, 3600.0]
+  sim_wrench_timeout:
+    type: double
+    default_value: 0.1
+    description: "sim_profile topic: an older person's wrench (by its stamp) is not applied"
+    read_only: true
+    unit: s
+    validation:
+      bounds<>: [0.001, 10.0]

@@ -8,9 +8,15 @@ node publishes on `ground_truth/wrench`. The person's profile repeats every
 opens it (the simulated servos relax). The forearm's pose in the grasp goes with each
 sample (`ground_truth/limb_pose`). A grip command (goal PWM duty per finger) sets the
 simulated servos' torque limit: duty × SIM_TORQUE_PER_DUTY.
+
+`sim_profile:=topic`: no built-in profile; the person's wrench [Fx, Fz, Tz] comes from
+outside (the node's `person/wrench` subscription, e.g. from `arm_sim`), the latest one that
+is at most `sim_wrench_timeout` old; without one the person applies none (counted).
 """
 import threading
 import time
+
+import numpy as np
 
 from .backend import ERROR, OK, WARN, BackendError, GraspCommand, Sample
 from .sim import PROFILES, GraspSimulator, Profile, Realism, SimulationError
@@ -22,13 +28,15 @@ from .stamps import StampGuard
 # (its close_pwm).
 SIM_TORQUE_PER_DUTY = GRIPPER_SETUP['compliant']['servo']['torque_limit'] / GraspCommand().close_pwm   # N·m/duty
 
+TOPIC = 'topic'          # sim_profile: the person's wrench from the person/wrench topic
+
 
 class SimBackend:
 
     def __init__(self, description, profile: str, seed: int, realism: str, rate_hz: float,
-                 profile_period: float, now_ns, logger=None):
-        if profile not in PROFILES:
-            raise BackendError(f'sim_profile {profile!r} is not one of {list(PROFILES)}')
+                 profile_period: float, now_ns, logger=None, wrench_timeout: float = 0.1):
+        if profile not in PROFILES and profile != TOPIC:
+            raise BackendError(f'sim_profile {profile!r} is not one of {[*PROFILES, TOPIC]}')
         if not 1.0 <= rate_hz <= 1000.0:
             raise BackendError(f'sim_rate must be in [1, 1000] Hz, got {rate_hz}')
         if profile_period < 2.0:
@@ -37,7 +45,8 @@ class SimBackend:
             self.realism = Realism.parse(realism)
         except ValueError as exc:
             raise BackendError(f'sim_realism: {exc}') from exc
-        self.profile = Profile(profile, profile_period, seed)
+        self.external = profile == TOPIC
+        self.profile = Profile('hold' if self.external else profile, profile_period, seed)
         self.sim = GraspSimulator(description, self.profile, seed, self.realism,
                                   duration=profile_period, rate_hz=rate_hz)
         self.period = 1.0 / rate_hz
@@ -51,6 +60,10 @@ class SimBackend:
         self.last_error = ''
         self.stamps = StampGuard()
         self._went_back_reported = 0
+        self.wrench_timeout_ns = int(wrench_timeout * 1e9)
+        self._person = None              # (stamp ns, [Fx, Fz, Tz]) from outside, the latest
+        self.person_wrenches = 0
+        self.person_missing = 0          # steps without a fresh one (none applied)
 
     def start(self, on_sample):
         self.thread = threading.Thread(target=self._run, args=(on_sample,), daemon=True,
@@ -63,7 +76,7 @@ class SimBackend:
             t = self.steps * self.period
             try:
                 with self.lock:
-                    s = self.sim.step(t, human_wrench=self.profile.sample(t % self.profile.duration))
+                    s = self.sim.step(t, human_wrench=self._human_wrench(t))
             except SimulationError as exc:
                 self.failures += 1
                 self.last_error = f'no equilibrium at t = {t:.2f} s: {exc}'
@@ -83,6 +96,24 @@ class SimBackend:
             elif delay < -1.0:               # far behind (a stalled machine): do not race
                 self.late_steps += 1
                 next_time = time.monotonic()
+
+    def _human_wrench(self, t: float):
+        if not self.external:
+            return self.profile.sample(t % self.profile.duration)
+        person = self._person
+        if person is None or self.now_ns() - person[0] > self.wrench_timeout_ns:
+            self.person_missing += 1
+            return np.zeros(3)
+        return person[1]
+
+    def set_person_wrench(self, stamp_ns: int, wrench) -> None:
+        """The person's wrench [Fx, Fz, Tz] on the grasp (gripper frame), taken at stamp_ns
+        (sim_profile topic). ValueError unless it is three finite numbers."""
+        wrench = np.asarray(wrench, dtype=float)
+        if wrench.shape != (3,) or not np.isfinite(wrench).all():
+            raise ValueError(f"the person's wrench must be 3 finite numbers [Fx, Fz, Tz], got {wrench.tolist()}")
+        self._person = (int(stamp_ns), wrench)
+        self.person_wrenches += 1
 
     def stop(self):
         self.stopping.set()
@@ -109,7 +140,8 @@ class SimBackend:
 
     def diagnostics(self):
         level = ERROR if self.failures else (WARN if self.late_steps else OK)
-        summary = (f'simulating {self.profile.name} ({self.realism.label()}) at '
+        summary = (f'simulating {TOPIC + " (person/wrench)" if self.external else self.profile.name} '
+                   f'({self.realism.label()}) at '
                    f'{1 / self.period:.0f} Hz' + (f'; {self.last_error}' if self.failures else ''))
         went_back, self._went_back_reported = (self.stamps.clock_went_back - self._went_back_reported,
                                                self.stamps.clock_went_back)
@@ -117,11 +149,13 @@ class SimBackend:
             level, summary = ERROR, (f'{summary}; the clock went back: {went_back} samples not '
                                      'published since the last report')
         return level, summary, {
-            'sim_profile': self.profile.name, 'sim_realism': self.realism.label(),
+            'sim_profile': TOPIC if self.external else self.profile.name, 'sim_realism': self.realism.label(),
             'sim_time': f'{self.steps * self.period:.2f}', 'sim_grasp_closed': str(self.sim.closed),
             'sim_torque_limit': ' '.join(f'{v:.3f}' for v in self.sim.torque_limit),
             'sim_late_resyncs': str(self.late_steps), 'sim_failures': str(self.failures),
             'dropped_clock_went_back': str(self.stamps.clock_went_back),
+            **({'person_wrenches_received': str(self.person_wrenches),
+                'steps_without_a_fresh_person_wrench': str(self.person_missing)} if self.external else {}),
         }
 
 
@@ -130,4 +164,4 @@ def sim_backend(description, param: dict, grasp, logger, now_ns) -> SimBackend:
     the simulated servos close by their own model)."""
     return SimBackend(description, param['sim_profile'], param['sim_seed'], param['sim_realism'],
                       float(param['sim_rate']), float(param['sim_profile_period']),
-                      now_ns=now_ns, logger=logger)
+                      now_ns=now_ns, logger=logger, wrench_timeout=float(param['sim_wrench_timeout']))

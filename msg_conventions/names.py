@@ -75,3 +75,14 @@ CONTACT_QUANTITIES = ('normal', 'tangential', 'squeeze')
 def contact_force_names(n_fingers: int) -> tuple[str, ...]:
     """Names of `contact_forces` entries, finger by finger: finger{i}_normal, _tangential, _squeeze."""
     return tuple(f'finger{f}_{q}' for f in range(1, n_fingers + 1) for q in CONTACT_QUANTITIES)
+
+
+# The arm (arm_sim, or a real arm's state broadcaster and MoveIt Servo, remapped).
+ARM_BASE_FRAME = 'panda_link0'
+ARM_JOINT_STATES = 'arm/joint_states'
+ARM_POSE = 'arm_pose'                  # PoseStamped: gripper_link in the arm's base frame
+SERVO_STATUS = 'servo_status'          # std_msgs/Int8: MoveIt Servo's StatusCode
+# The simulated person (arm_sim): their wrench on the grasp, which the grasp simulator takes
+# (gripper_driver, backend sim, sim_profile topic), and where they pull it to.
+PERSON_WRENCH = 'person/wrench'        # WrenchStamped in gripper_link
+PERSON_TARGET = 'person/target'        # PoseStamped in the arm's base frame

@@ -28,7 +28,7 @@ def installed(tmp_path_factory):
 
 def test_colcon_installs_executables_config_and_the_package_marker(installed):
     for executable in ('force_estimator', 'gripper_driver', 'compliance_controller', 'grip_controller',
-                       'gripper_pipeline', 'phri'):
+                       'arm_sim', 'gripper_pipeline', 'phri'):
         assert (installed / 'lib' / 'phri_gripper' / executable).exists(), executable
     share = installed / 'share' / 'phri_gripper'
     assert (share / 'package.xml').exists()
@@ -41,6 +41,7 @@ def test_colcon_installs_executables_config_and_the_package_marker(installed):
     ('gripper_driver', 'with the sim backend'),
     ('compliance_controller', 'compliance controller ready'),
     ('grip_controller', 'grip controller ready'),
+    ('arm_sim', 'arm_sim ready'),
     ('gripper_pipeline', 'with the sim backend'),
 ])
 def test_installed_node_starts_and_stops_cleanly(installed, executable, ready):

@@ -16,6 +16,7 @@ LAYER = {
     'msg_conventions': 0,
     'gripper_model': 1,
     'gripper_driver': 2, 'force_estimator': 2, 'compliance_controller': 2, 'grip_controller': 2,
+    'arm_sim': 2,
     'phri_tools': 3,
     'phri_live': 4,
 }

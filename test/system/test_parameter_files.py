@@ -10,7 +10,8 @@ from test.support.rosutil import NodeProcess, TestNode, node_parameters
 NODES = [('force_estimator', 'estimating the interaction wrench'),
          ('gripper_driver', 'with the sim backend'),
          ('compliance_controller', 'compliance controller ready'),
-         ('grip_controller', 'grip controller ready')]
+         ('grip_controller', 'grip controller ready'),
+         ('arm_sim', 'arm_sim ready')]
 
 
 @pytest.mark.parametrize('name, ready', NODES)

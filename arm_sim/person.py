@@ -1,0 +1,114 @@
+"""The simulated person: a spring-damper arm holding the grasped forearm toward a target that
+moves along a task. No rclpy, no MuJoCo.
+
+    F = k (p_target - p(t - delay)) - b v(t - delay)          [N], base frame
+    T = k_r log(R_target R(t - delay)^T) - b_r w(t - delay)   [N·m]
+
+p, R, v, w: the grasp's (gripper_link's) pose and velocity, seen `delay` late (the person's
+reaction delay). The target is the task's, in the gripper frame of where the task started:
+an offset (x, z) along the gripper's X and Z and a turn about its Z. "let go": the person's
+arm relaxes, no wrench at all. `wrench_in_gripper` gives it in gripper_link: what the grasp
+feels ([Fx, Fz, Tz] are what the gripper observes).
+"""
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+LET_GO = 'let go'
+# (start [s], phase, x [m], z [m], yaw [rad], ramp): the target's offset from the start, reached
+# at `start` at once (ramp False) or moving linearly there from the row before (ramp True).
+TASKS = {
+    'hold': ((0.0, 'hold', 0.0, 0.0, 0.0, False),),
+    'guide': ((0.0, 'hold', 0.0, 0.0, 0.0, False), (1.0, 'push', 0.04, 0.0, 0.0, False),
+              (4.0, 'twist', 0.04, 0.0, 0.3, False), (7.0, 'follow a path', 0.04, 0.0, 0.3, False),
+              (11.0, 'follow a path', -0.04, 0.0, 0.0, True), (12.0, LET_GO, 0.0, 0.0, 0.0, False)),
+    'push': ((0.0, 'hold', 0.0, 0.0, 0.0, False), (0.5, 'push', 0.04, 0.0, 0.0, False)),
+    'twist': ((0.0, 'hold', 0.0, 0.0, 0.0, False), (0.5, 'twist', 0.0, 0.0, 0.3, False)),
+}
+TASK_LENGTH = {'hold': 0.0, 'guide': 14.0, 'push': 4.0, 'twist': 4.0}
+
+
+@dataclass(frozen=True)
+class PersonParams:
+    stiffness: float = 200.0        # N/m (docs/stability.md's envelope: 300-5000 N/m a braced arm)
+    damping: float = 10.0           # N·s/m
+    rot_stiffness: float = 1.0      # N·m/rad
+    rot_damping: float = 0.2        # N·m·s/rad
+    delay: float = 0.0              # s: the reaction delay
+
+
+def rot_z(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_log(r: np.ndarray) -> np.ndarray:
+    """The rotation vector (axis × angle) of a rotation matrix."""
+    cos = np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0)
+    angle = math.acos(cos)
+    axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    if angle < 1e-9:
+        return axis / 2.0
+    return axis * angle / (2.0 * math.sin(angle))
+
+
+class Person:
+    """One person holding the forearm. `start(t, pose)` begins the task from the grasp's pose
+    (position, rotation); `wrench(t, position, rotation, linear, angular)` each step."""
+
+    def __init__(self, params: PersonParams, task: str = 'hold'):
+        if task not in TASKS:
+            raise ValueError(f'unknown task {task!r}; expected one of {list(TASKS)}')
+        self.params, self.task = params, task
+        self.t0 = None
+        self.origin = None            # (position, rotation) where the task started
+        self.phase = 'hold'
+        self.target = None            # (position, rotation) in the base frame
+        self._seen = deque()          # (t, position, rotation, linear, angular), oldest first
+
+    def start(self, t: float, position, rotation, task: str | None = None):
+        if task is not None:
+            if task not in TASKS:
+                raise ValueError(f'unknown task {task!r}; expected one of {list(TASKS)}')
+            self.task = task
+        self.t0 = float(t)
+        self.origin = (np.array(position, dtype=float), np.array(rotation, dtype=float))
+        self.target = self.origin
+
+    def target_at(self, t: float):
+        """(phase, position, rotation) of the target at t: the task's offset from the origin."""
+        rows = TASKS[self.task]
+        elapsed = t - self.t0
+        k = max(i for i, row in enumerate(rows) if row[0] <= elapsed)
+        _, phase, x, z, yaw, _ = rows[k]
+        following = rows[k + 1] if k + 1 < len(rows) else None
+        if following is not None and following[5]:
+            f = (elapsed - rows[k][0]) / (following[0] - rows[k][0])
+            x, z, yaw = (a + f * (b - a) for a, b in zip((x, z, yaw), following[2:5]))
+        p0, r0 = self.origin
+        return phase, p0 + r0 @ np.array([x, 0.0, z]), r0 @ rot_z(yaw)
+
+    def wrench(self, t: float, position, rotation, linear, angular) -> np.ndarray:
+        """The person's wrench on the grasp [Fx, Fy, Fz, Tx, Ty, Tz], base frame."""
+        p = self.params
+        self._seen.append((t, position, rotation, linear, angular))
+        while len(self._seen) > 1 and self._seen[1][0] <= t - p.delay + 1e-9:     # (rounding of t)
+            self._seen.popleft()
+        _, position, rotation, linear, angular = self._seen[0]
+        if self.t0 is None:
+            return np.zeros(6)
+        self.phase, target_p, target_r = self.target_at(t)
+        self.target = (target_p, target_r)
+        if self.phase == LET_GO:
+            return np.zeros(6)
+        force = p.stiffness * (target_p - position) - p.damping * np.asarray(linear)
+        torque = p.rot_stiffness * rotation_log(target_r @ rotation.T) - p.rot_damping * np.asarray(angular)
+        return np.concatenate([force, torque])
+
+
+def wrench_in_gripper(wrench_base, rotation) -> np.ndarray:
+    """A base-frame wrench [F, T] expressed in the gripper frame of `rotation`."""
+    w = np.asarray(wrench_base, dtype=float)
+    return np.concatenate([rotation.T @ w[:3], rotation.T @ w[3:]])
