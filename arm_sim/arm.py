@@ -160,7 +160,7 @@ class ArmSim:
 
     def _physics_step(self):
         m, d = self.model, self.data
-        self.q_ref = np.clip(self.q_ref + self.dq_ref * self.dt, Q_MIN, Q_MAX)
+        self.q_ref = np.minimum(np.maximum(self.q_ref + self.dq_ref * self.dt, Q_MIN), Q_MAX)
         pose = self.pose()
         linear, angular = self.velocity()
         self.person_wrench = self.person.wrench(self.time, pose.position, pose.rotation, linear, angular)
@@ -170,7 +170,7 @@ class ArmSim:
             mujoco.mj_forward(m, d)
             return
         torque = d.qfrc_bias + self.kp * (self.q_ref - d.qpos) + self.kd * (self.dq_ref - d.qvel)
-        d.ctrl[:] = np.clip(torque, -TAU_MAX, TAU_MAX)
+        d.ctrl[:] = np.minimum(np.maximum(torque, -TAU_MAX), TAU_MAX)
         d.qfrc_applied[:] = 0.0
         mujoco.mj_applyFT(m, d, self.person_wrench[:3], self.person_wrench[3:], pose.position, self.body,
                           d.qfrc_applied)

@@ -46,45 +46,61 @@ def rot_z(angle: float) -> np.ndarray:
 
 def rotation_log(r: np.ndarray) -> np.ndarray:
     """The rotation vector (axis × angle) of a rotation matrix."""
-    cos = np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0)
-    angle = math.acos(cos)
-    axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    if angle < 1e-9:
-        return axis / 2.0
-    return axis * angle / (2.0 * math.sin(angle))
+    (a, b, c), (d, e, f), (g, h, i) = r.tolist()
+    angle = math.acos(min(1.0, max(-1.0, (a + e + i - 1.0) / 2.0)))
+    scale = 0.5 if angle < 1e-9 else angle / (2.0 * math.sin(angle))
+    return np.array([h - f, c - g, d - b]) * scale
 
 
 class Person:
     """One person holding the forearm. `start(t, pose)` begins the task from the grasp's pose
     (position, rotation); `wrench(t, position, rotation, linear, angular)` each step."""
 
-    def __init__(self, params: PersonParams, task: str = 'hold'):
-        if task not in TASKS:
-            raise ValueError(f'unknown task {task!r}; expected one of {list(TASKS)}')
-        self.params, self.task = params, task
+    def __init__(self, params: PersonParams, task='hold'):
+        self.params = params
+        self._set_task(task)
         self.t0 = None
         self.origin = None            # (position, rotation) where the task started
         self.phase = 'hold'
-        self.target = None            # (position, rotation) in the base frame
+        self.target = None            # [position, rotation] in the base frame
+        self._ramp = False             # the target moves now (a ramp toward the next row)
         self._seen = deque()          # (t, position, rotation, linear, angular), oldest first
 
     def start(self, t: float, position, rotation, task: str | None = None):
         if task is not None:
-            if task not in TASKS:
-                raise ValueError(f'unknown task {task!r}; expected one of {list(TASKS)}')
-            self.task = task
+            self._set_task(task)
         self.t0 = float(t)
         self.origin = (np.array(position, dtype=float), np.array(rotation, dtype=float))
-        self.target = self.origin
+        self.target = None
+        self._ramp = False
+
+    def _set_task(self, task):
+        """A task's name in TASKS, or its rows (the same form)."""
+        if isinstance(task, str):
+            if task not in TASKS:
+                raise ValueError(f'unknown task {task!r}; expected one of {list(TASKS)}')
+            self.task, self.rows = task, TASKS[task]
+        else:
+            self.task, self.rows = 'custom', tuple(task)
+            if not self.rows or self.rows[0][0] != 0.0:
+                raise ValueError('a task starts with a row at 0 s')
+
+    def _row(self, t: float) -> int:
+        elapsed = t - self.t0
+        return max(i for i, row in enumerate(self.rows) if row[0] <= elapsed)
+
+    def _phase_at(self, t: float) -> str:
+        return self.rows[self._row(t)][1]
 
     def target_at(self, t: float):
         """(phase, position, rotation) of the target at t: the task's offset from the origin."""
-        rows = TASKS[self.task]
+        rows = self.rows
         elapsed = t - self.t0
-        k = max(i for i, row in enumerate(rows) if row[0] <= elapsed)
+        k = self._row(t)
         _, phase, x, z, yaw, _ = rows[k]
         following = rows[k + 1] if k + 1 < len(rows) else None
-        if following is not None and following[5]:
+        self._ramp = following is not None and following[5]
+        if self._ramp:
             f = (elapsed - rows[k][0]) / (following[0] - rows[k][0])
             x, z, yaw = (a + f * (b - a) for a, b in zip((x, z, yaw), following[2:5]))
         p0, r0 = self.origin
@@ -93,14 +109,16 @@ class Person:
     def wrench(self, t: float, position, rotation, linear, angular) -> np.ndarray:
         """The person's wrench on the grasp [Fx, Fy, Fz, Tx, Ty, Tz], base frame."""
         p = self.params
-        self._seen.append((t, position, rotation, linear, angular))
-        while len(self._seen) > 1 and self._seen[1][0] <= t - p.delay + 1e-9:     # (rounding of t)
-            self._seen.popleft()
-        _, position, rotation, linear, angular = self._seen[0]
+        if p.delay > 0:
+            self._seen.append((t, position, rotation, linear, angular))
+            while len(self._seen) > 1 and self._seen[1][0] <= t - p.delay + 1e-9:     # (rounding of t)
+                self._seen.popleft()
+            _, position, rotation, linear, angular = self._seen[0]
         if self.t0 is None:
             return np.zeros(6)
-        self.phase, target_p, target_r = self.target_at(t)
-        self.target = (target_p, target_r)
+        if self._ramp or self.target is None or self.phase != self._phase_at(t):
+            self.phase, *self.target = self.target_at(t)
+        target_p, target_r = self.target
         if self.phase == LET_GO:
             return np.zeros(6)
         force = p.stiffness * (target_p - position) - p.damping * np.asarray(linear)

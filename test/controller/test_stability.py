@@ -5,7 +5,12 @@ The grid: a person of lateral stiffness 0.3-5 kN/m (and k r^2 about the grasp's 
 without damping, loop delays 0-50 ms, at the defaults. Outside it (a stiffer person, a
 longer delay) the loop rings: the supervisor's ringing monitor halves the gains, and stops
 the arm if it goes on ringing; far outside, the oscillation doubles each half cycle and the
-force limit stops it first."""
+force limit stops it first.
+
+The grid runs on the simulated Panda (test.support.arm_loop: arm_sim's MuJoCo arm behind its
+Servo-like interface, with its joint controllers' lag and its give under the person's force);
+the runs outside the envelope, which test the supervisor against the linear model's margins,
+on the kinematic integrator the analysis assumes."""
 import math
 
 import numpy as np
@@ -14,6 +19,7 @@ import pytest
 from compliance_controller import stability as st
 from compliance_controller.law import SPEC, ComplianceLaw, ComplianceParams
 from compliance_controller.safety import FORCE_LIMIT, LATCHED, OSCILLATION, RUNNING, SafetyLimits, Supervisor
+from test.support.arm_loop import PandaPersonLoop
 from test.support.closed_loop import ArmPersonLoop, PersonAxis, run_supervised
 
 DEFAULTS = ComplianceParams()
@@ -57,7 +63,7 @@ def the_run(stiffness, damping, delay, duration, params=DEFAULTS, limits=None):
     k_r, b_r = stiffness * st.LEVER ** 2, damping * st.LEVER ** 2
     twist = PersonAxis(k_r, b_r, START_TORQUE / k_r)
     supervisor = Supervisor(ComplianceLaw(params), limits or SafetyLimits())
-    return run_supervised(supervisor, ArmPersonLoop(lateral, twist), duration, delay)
+    return run_supervised(supervisor, PandaPersonLoop(lateral, twist), duration, delay)
 
 
 def reversals(velocity, threshold):

@@ -1,0 +1,74 @@
+"""The compliance controller's core in the loop with the simulated Panda and the person
+(test.support.arm_loop, lock-step): the arm follows the person, and the arm's own faults (a
+joint at its bound, a blocked arm) show as what a real arm shows: Servo's status and a pose
+that no longer follows the commands."""
+import numpy as np
+
+from arm_sim.model import Q_MAX, READY
+from arm_sim.servo import JOINT_BOUND, NO_WARNING
+from compliance_controller.law import ComplianceLaw, ComplianceParams
+from compliance_controller.safety import SafetyLimits, Supervisor
+from test.support.arm_loop import PandaPersonLoop
+from test.support.closed_loop import PersonAxis, run_supervised
+
+PARAMS = ComplianceParams()
+LATERAL = PersonAxis(300.0, 10.0, 0.04)      # the person pulls the grasp 4 cm along its X
+NO_TWIST = PersonAxis(1.0, 0.2, 0.0)
+HOLD = PersonAxis(300.0, 10.0, 0.0)
+TWIST = PersonAxis(3.0, 0.2, 0.3)           # the person turns the grasp 0.3 rad about its Z
+
+
+def supervisor():
+    return Supervisor(ComplianceLaw(PARAMS), SafetyLimits())
+
+
+def test_the_arm_follows_the_person_to_within_the_deadband():
+    loop = PandaPersonLoop(LATERAL, NO_TWIST)
+    run = run_supervised(supervisor(), loop, 8.0, delay=0.02)
+    assert loop.status == NO_WARNING
+    # settled where the person's pull is inside the deadband: |k e| <= d
+    assert abs(run.wrenches[-1, 0]) <= PARAMS.deadband[0]
+    assert abs(run.errors[-1, 0]) <= PARAMS.deadband[0] / LATERAL.stiffness
+    assert np.all(run.twists[-100:] == 0.0)
+
+
+def test_a_joint_at_its_bound_halts_the_arm_while_the_person_still_twists():
+    start = np.array(READY)
+    start[6] = 2.75               # a twist about the grasp's +Z (the flange's) turns joint 7 up, to 2.8973
+    loop = PandaPersonLoop(HOLD, TWIST, start=start)
+    statuses = []
+    run = run_supervised(supervisor(), _Recording(loop, statuses), 4.0, delay=0.02)
+    assert JOINT_BOUND in statuses and statuses[-1] == JOINT_BOUND
+    assert loop.arm.data.qpos[6] <= Q_MAX[6] - loop.arm.servo.params.joint_limit_margin + 0.01
+    # the arm stands while commanded: the person still twists beyond the deadband
+    assert np.abs(run.twists[-50:, 5]).min() > 0 and abs(run.wrenches[-1, 2]) > PARAMS.deadband[2]
+    assert np.linalg.norm(loop.arm.velocity()[1]) < 1e-3
+
+
+def test_a_blocked_arm_does_not_follow_the_commands():
+    loop = PandaPersonLoop(LATERAL, NO_TWIST)
+    loop.at(0.3, lambda arm: arm.block(True))
+    positions = []
+    run = run_supervised(supervisor(), _Recording(loop, [], positions), 2.0, delay=0.02)
+    held = np.array(positions[70:])               # from 0.35 s on
+    assert np.abs(held - held[0]).max() < 1e-9
+    assert np.abs(run.twists[70:, 0]).min() > 0   # while the controller commands it to move
+
+
+class _Recording:
+    """The loop, recording Servo's status and gripper_link's position at every step."""
+
+    def __init__(self, loop, statuses, positions=None):
+        self.loop, self.statuses, self.positions = loop, statuses, positions
+
+    def step(self, twist, dt):
+        self.loop.step(twist, dt)
+        self.statuses.append(self.loop.status)
+        if self.positions is not None:
+            self.positions.append(self.loop.pose().position)
+
+    def wrench(self):
+        return self.loop.wrench()
+
+    def errors(self):
+        return self.loop.errors()
