@@ -12,11 +12,12 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .model import BASE_FRAME, DDQ_MAX, DQ_MAX, EE_SITE, JOINTS, Q_MAX, Q_MIN, READY, TAU_MAX, Pose, panda_mjcf
+from .model import BASE_FRAME, DDQ_MAX, DQ_MAX, EE_SITE, JOINTS, Q_MAX, Q_MIN, READY, Pose, panda_mjcf
 from .person import Person, PersonParams, wrench_in_gripper
 from .servo import Servo, ServoParams
 
 COMMAND_FRAMES = (EE_SITE, BASE_FRAME)
+PERSON_PERIOD = 0.002     # s: the person's wrench is updated at 500 Hz, held in between
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,13 @@ class ArmSim:
         mujoco.mj_forward(self.model, self.data)
         self.kp = np.array(gains.stiffness, dtype=float)
         self.kd = (self._critical_damping() if gains.damping is None else np.array(gains.damping, dtype=float))
-        self.q_ref, self.dq_ref = start.copy(), np.zeros(7)
+        m = self.model
+        m.actuator_gainprm[:7, 0] = self.kp
+        m.actuator_biasprm[:7, 1] = -self.kp
+        m.actuator_biasprm[:7, 2] = -self.kd
+        self.data.act[:] = start
+        self.dq_ref = np.zeros(7)
+        self.person_steps = max(1, int(round(PERSON_PERIOD / self.dt)))
         self.steps = 0
         self.status = 0
         self.blocked = False
@@ -97,14 +104,15 @@ class ArmSim:
     def block(self, blocked: bool):
         """Brakes on (True): the joints hold still whatever is commanded (a blocked arm)."""
         if self.blocked and not blocked:
-            self.q_ref, self.dq_ref = self.data.qpos.copy(), np.zeros(7)
+            self.data.act[:] = self.data.qpos
+            self.dq_ref = np.zeros(7)
             self.servo.command = np.zeros(7)
         self.blocked = bool(blocked)
 
     # ------------------------------------------------------------------ read-out
     def joints(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(positions, velocities, torques) of the seven joints."""
-        return self.data.qpos.copy(), self.data.qvel.copy(), self.data.actuator_force.copy()
+        return self.data.qpos.copy(), self.data.qvel.copy(), self.data.qfrc_actuator.copy()
 
     def pose(self) -> Pose:
         return Pose(self.data.site_xpos[self.site].copy(), self.data.site_xmat[self.site].reshape(3, 3).copy())
@@ -130,12 +138,22 @@ class ArmSim:
         return np.vstack([jp, jr])
 
     # ------------------------------------------------------------------ stepping
+    @property
+    def q_ref(self) -> np.ndarray:
+        """The joint controllers' reference: the integrated joint velocity commands."""
+        return self.data.act.copy()
+
     def advance(self, seconds: float):
-        """Move time on by `seconds` (whole physics steps)."""
-        for _ in range(int(round(seconds / self.dt))):
+        """Move time on by `seconds` (whole physics steps): the Servo every servo period, the
+        person every PERSON_PERIOD, the joint controllers and the physics every step (in C)."""
+        end = self.steps + int(round(seconds / self.dt))
+        while self.steps < end:
             if self.steps % self.servo_steps == 0:
                 self._servo_update()
-            self._physics_step()
+            if self.steps % self.person_steps == 0:
+                self._person_update()
+            upcoming = min(end, _next(self.steps, self.servo_steps), _next(self.steps, self.person_steps))
+            self._physics(upcoming - self.steps)
 
     def _servo_update(self):
         twist = self._twist_in_base()
@@ -158,23 +176,30 @@ class ArmSim:
         r = self.pose().rotation
         return np.concatenate([r @ twist[:3], r @ twist[3:]])
 
-    def _physics_step(self):
+    def _person_update(self):
+        """The person's wrench from the grasp's pose and velocity now; it acts until the next."""
         m, d = self.model, self.data
-        self.q_ref = np.minimum(np.maximum(self.q_ref + self.dq_ref * self.dt, Q_MIN), Q_MAX)
         pose = self.pose()
         linear, angular = self.velocity()
         self.person_wrench = self.person.wrench(self.time, pose.position, pose.rotation, linear, angular)
-        self.steps += 1
-        if self.blocked:
-            d.qvel[:] = 0.0
-            mujoco.mj_forward(m, d)
-            return
-        torque = d.qfrc_bias + self.kp * (self.q_ref - d.qpos) + self.kd * (self.dq_ref - d.qvel)
-        d.ctrl[:] = np.minimum(np.maximum(torque, -TAU_MAX), TAU_MAX)
         d.qfrc_applied[:] = 0.0
         mujoco.mj_applyFT(m, d, self.person_wrench[:3], self.person_wrench[3:], pose.position, self.body,
                           d.qfrc_applied)
-        mujoco.mj_step(m, d)
 
+    def _physics(self, steps: int):
+        m, d = self.model, self.data
+        self.steps += steps
+        if self.blocked:                 # the brakes: nothing moves, the reference holds
+            d.qvel[:] = 0.0
+            mujoco.mj_forward(m, d)
+            return
+        d.ctrl[:7] = self.dq_ref
+        d.ctrl[7:] = self.kd * self.dq_ref
+        mujoco.mj_step(m, d, steps)
+
+
+def _next(step: int, every: int) -> int:
+    """The next multiple of `every` after `step`."""
+    return (step // every + 1) * every
 
 __all__ = ['ArmSim', 'JointGains', 'COMMAND_FRAMES', 'JOINTS']

@@ -63,10 +63,12 @@ def _link(i: int, inner: str) -> str:
     mass, com, inertia = LINK_INERTIA[i - 1]
     ixx, ixy, ixz, iyy, iyz, izz = inertia
     pos = (a, -math.sin(alpha) * d, math.cos(alpha) * d)
-    return (f'<body name="panda_link{i}" pos="{pos[0]:.12g} {pos[1]:.12g} {pos[2]:.12g}" quat="{_quat_x(alpha)}">'
+    return (f'<body name="panda_link{i}" pos="{pos[0]:.12g} {pos[1]:.12g} {pos[2]:.12g}" quat="{_quat_x(alpha)}" '
+            'gravcomp="1">'
             f'<inertial pos="{com[0]} {com[1]} {com[2]}" mass="{mass}" '
             f'fullinertia="{ixx} {iyy} {izz} {ixy} {ixz} {iyz}"/>'
-            f'<joint name="panda_joint{i}" axis="0 0 1" range="{Q_MIN[i - 1]} {Q_MAX[i - 1]}"/>'
+            f'<joint name="panda_joint{i}" axis="0 0 1" range="{Q_MIN[i - 1]} {Q_MAX[i - 1]}" '
+            f'actuatorfrcrange="{-TAU_MAX[i - 1]} {TAU_MAX[i - 1]}" actuatorgravcomp="true"/>'
             f'<geom type="capsule" fromto="0 0 0 {com[0]} {com[1]} {com[2]}" size="0.05"/>'
             f'{inner}</body>')
 
@@ -79,7 +81,7 @@ def panda_mjcf(flange_z: float, palm_z: float, forearm_radius: float = 0.028) ->
     rx, ry, rz = MOUNT_RPY
     gripper = (
         f'<body name="panda_link8" pos="0 0 {FLANGE_D}">'
-        f'<body name="gripper_base" euler="{rx} {ry} {rz}">'
+        f'<body name="gripper_base" euler="{rx} {ry} {rz}" gravcomp="1">'
         f'<inertial pos="0 0 {length / 2}" mass="{GRIPPER_MASS}" '
         f'diaginertia="{GRIPPER_MASS * (3 * 0.045 ** 2 + length ** 2) / 12} '
         f'{GRIPPER_MASS * (3 * 0.045 ** 2 + length ** 2) / 12} {GRIPPER_MASS * 0.045 ** 2 / 2}"/>'
@@ -91,8 +93,13 @@ def panda_mjcf(flange_z: float, palm_z: float, forearm_radius: float = 0.028) ->
     body = gripper
     for i in range(7, 0, -1):
         body = _link(i, body)
-    actuators = ''.join(f'<motor name="{j}" joint="{j}" ctrlrange="{-t} {t}" ctrllimited="true"/>'
-                        for j, t in zip(JOINTS, TAU_MAX))
+    # the joint controllers (arm.py sets their gains): the reference integrates the commanded
+    # velocity (intvelocity: act' = ctrl, force = kp (act - q) - kv q'), a motor adds kv times
+    # the commanded velocity; gravity is compensated through the actuators, the sum within
+    # the joint's torque limit (actuatorfrcrange)
+    actuators = ''.join(f'<intvelocity name="{j}" joint="{j}" kp="1" actrange="{lo} {hi}"/>'
+                        for j, lo, hi in zip(JOINTS, Q_MIN, Q_MAX))
+    actuators += ''.join(f'<motor name="{j}_feedforward" joint="{j}"/>' for j in JOINTS)
     return (
         '<mujoco model="panda_phri_gripper">'
         f'<compiler angle="radian" autolimits="true" balanceinertia="true"/>'

@@ -1,13 +1,14 @@
 """arm_sim node: the MuJoCo Panda behind a Servo-like twist interface, with the person in the
 loop (docs/arm_sim.md).
 
-Subscribes `twist_cmd` (TwistStamped, frame_id gripper_link or panda_link0). Publishes, every
-`publish_period`: `arm/joint_states`, `arm_pose` (gripper_link in panda_link0), `servo_status`
-(std_msgs/Int8, MoveIt Servo's StatusCode), `person/wrench` (the simulated person's wrench on
-the grasp, gripper_link: the grasp simulator's input, `gripper_driver -p sim_profile:=topic`)
-and `person/target` (where the person pulls the grasp to, panda_link0). Services:
-`~/start_task` (Trigger: the person starts `person_task` from where the grasp is) and
-`~/block` (SetBool: the joints held still whatever is commanded, a blocked arm).
+Subscribes `twist_cmd` (TwistStamped, frame_id gripper_link or panda_link0). Publishes
+`arm_pose` (gripper_link in panda_link0) every `publish_period`, and once a Servo period
+`arm/joint_states`, `servo_status` (std_msgs/Int8, MoveIt Servo's StatusCode),
+`person/wrench` (the simulated person's wrench on the grasp, gripper_link: the grasp
+simulator's input, `gripper_driver -p sim_profile:=topic`) and `person/target` (where the
+person pulls the grasp to, panda_link0). Services: `~/start_task` (Trigger: the person
+starts `person_task` from where the grasp is) and `~/block` (SetBool: the joints held still
+whatever is commanded, a blocked arm).
 
 The simulation runs in real time in its own thread, one `publish_period` of physics per tick; a
 twist is taken when it arrives. A twist in another frame is refused and counted; a
@@ -37,8 +38,9 @@ PARAMETERS = {
     'gripper': (names.DEFAULT_GRIPPER, "gripper description: its mount puts gripper_link on the flange"),
     'start_joints': (list(READY), 'the arm\'s joint angles at start [rad] (default: Franka\'s ready pose)'),
     'servo_period': (0.01, "the Servo's period (MoveIt Servo's publish_period)", (0.001, 0.05, 's')),
-    'publish_period': (0.005, 'the simulation runs in ticks of this, each ending with arm/joint_states, '
-                       'arm_pose, servo_status and the person\'s wrench and target published', (0.001, 0.01, 's')),
+    'publish_period': (0.005, 'the simulation runs in ticks of this, each ending with arm_pose published '
+                       '(arm/joint_states, servo_status and the person\'s wrench and target: once a Servo '
+                       'period)', (0.001, 0.01, 's')),
     'command_timeout': (0.1, "a twist older than this stops the arm (Servo's incoming_command_timeout)",
                         (0.01, 1.0, 's')),
     'lower_singularity_threshold': (17.0, 'condition number of the Jacobian where Servo starts to decelerate',
@@ -74,6 +76,7 @@ class ArmSimNode(Node):
                               p['person_rot_damping'], p['person_delay'])
         self.sim = ArmSim(mount.flange_z, mount.palm_z, p['start_joints'], servo, person, p['person_task'])
         self.period = p['publish_period']
+        self.ticks_per_servo_period = max(1, int(round(p['servo_period'] / self.period)))
         self.lock = threading.Lock()
         qos = contract_qos()
         self.joint_pub = self.create_publisher(JointState, names.ARM_JOINT_STATES, qos)
@@ -87,7 +90,7 @@ class ArmSimNode(Node):
         self.health = Health(self, 'arm', p['diagnostics_period'], self.report)
         self.status_counts: dict[int, int] = {}
         self.late_ticks = 0
-        self.busy = 0.0                 # seconds spent simulating, for the real-time factor
+        self.busy = 0.0                 # CPU seconds the simulation thread spent
         self._wall_start = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='arm_sim', daemon=True)
@@ -127,13 +130,15 @@ class ArmSimNode(Node):
     # ------------------------------------------------------------------ the simulation thread
     def _run(self):
         self._wall_start = next_time = time.monotonic()
+        tick = 0
         while not self._stop.is_set():
-            began = time.monotonic()
+            began = time.thread_time()
             with self.lock:
                 self.sim.advance(self.period)
                 self.status_counts[self.sim.status] = self.status_counts.get(self.sim.status, 0) + 1
-                self._publish()
-            self.busy += time.monotonic() - began
+                self._publish(every_servo_period=tick % self.ticks_per_servo_period == 0)
+            self.busy += time.thread_time() - began
+            tick += 1
             next_time += self.period
             delay = next_time - time.monotonic()
             if delay > 0:
@@ -142,16 +147,19 @@ class ArmSimNode(Node):
                 self.late_ticks += 1
                 next_time = time.monotonic()
 
-    def _publish(self):
+    def _publish(self, every_servo_period: bool):
+        """arm_pose every tick; the joints, the status and the person once a Servo period."""
         if not self.context.ok():
             return
         stamp = ns_to_stamp(self.get_clock().now().nanoseconds)
+        pose = self.sim.pose()
+        self.pose_pub.publish(_pose(stamp, names.ARM_BASE_FRAME, pose.position, pose.quaternion()))
+        if not every_servo_period:
+            return
         q, dq, tau = self.sim.joints()
         joints = JointState(name=list(JOINTS), position=q.tolist(), velocity=dq.tolist(), effort=tau.tolist())
         joints.header.stamp = stamp
         self.joint_pub.publish(joints)
-        pose = self.sim.pose()
-        self.pose_pub.publish(_pose(stamp, names.ARM_BASE_FRAME, pose.position, pose.quaternion()))
         self.status_pub.publish(Int8(data=int(self.sim.status)))
         w = self.sim.person_wrench_in_gripper()
         wrench = WrenchStamped()

@@ -251,14 +251,14 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_arguments(p)
     p.set_defaults(func=play.run)
 
-    p = sub.add_parser('demo', help='the live closed loop: simulated gripper, person and arm around the '
-                       'three nodes; --bag: replay a real recording through the force_estimator node')
+    p = sub.add_parser('demo', help='the live closed loop: the simulated Panda and person (arm_sim) and gripper '
+                       'around the three nodes; --bag: replay a real recording through the force_estimator node')
     p.add_argument('--bag', default=None, help='replay this bag instead (e.g. bags/real/interT1)')
     p.add_argument('--speed', type=float, default=4.0, help='replay speed factor (default: %(default)s)')
-    p.add_argument('--seconds', type=float, default=12.0,
-                   help="live: how long the person's script runs (default: %(default)s)")
+    p.add_argument('--seconds', type=float, default=14.0,
+                   help="live: how long the person's task runs (default: %(default)s, the whole 'guide' task)")
     p.add_argument('--pipeline', action='store_true',
-                   help='live: run the chain as the one gripper_pipeline process instead of three')
+                   help='live: run the chain as the one gripper_pipeline process (and arm_sim) instead of three')
     p.add_argument('--plot', default='out/demo.png', help='where to write the plot')
     p.set_defaults(func=cmd_demo)
     return parser

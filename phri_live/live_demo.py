@@ -1,193 +1,79 @@
-"""`phri demo` (live): the whole chain on DDS, closed through a simulated person and arm.
+"""`phri demo` (live): the whole chain on DDS, closed through a simulated person and a physics arm.
 
-A simulated gripper (the grasp simulator, `gripper_driver.sim`) holds a simulated person's
-forearm and speaks the taislab_v8 firmware's protocol on a pseudo-terminal, as the real
-gripper does on its USB port. `gripper_driver` reads it, `force_estimator` runs the shipped
-hybrid model, `compliance_controller` turns the wrench into twist commands: three node
-processes (or `--pipeline`: the one `gripper_pipeline` process), started as a user would,
-the controller enabled through its ~/enable service. A simulated arm integrates every twist
-it receives into the gripper's pose, which moves the forearm, so the person's force answers
-the arm: a closed loop, live, at the firmware's 100 Hz.
+`arm_sim` (a MuJoCo Franka Panda with the gripper at its flange, behind a Servo-like twist
+interface) holds the forearm of a simulated person, who pulls it with a spring and a damper
+toward a target that moves along their task. The person's wrench on the grasp goes out on
+`person/wrench`; `gripper_driver` (`backend:=sim`, `sim_profile:=topic`) applies it to the
+grasp simulator, whose fingers deflect; `force_estimator` runs the shipped hybrid model on
+the joints; `compliance_controller` turns the wrench into twists, which `arm_sim` follows.
+Four node processes (or `--pipeline`: the one `gripper_pipeline` process and `arm_sim`),
+started as a user would, the controller enabled through its ~/enable service: a closed loop,
+live, person -> grasp -> joints -> estimate -> twist -> arm -> person.
 
-The person (a spring-damper arm of their own, as in the closed-loop test): holds still,
-pushes the forearm sideways (a target 4 cm away), twists it (a target 0.3 rad away), then
-lets go (stops pulling). The summary gives the estimate against the simulator's truth, the
-arm's travel, and the latency from each line written on the port to the twist it gave,
-received here; its last line starts with `chain:`. The plot shows true and estimated force
-and torque, the twist commands and the arm's displacement.
+The person (arm_sim's `guide` task): holds still, pushes the grasp 4 cm along the gripper's
+X, twists it 0.3 rad about its Z, then guides it along a path back to -4 cm and 0 rad, and
+lets go. The summary gives the estimate against the simulator's truth, the arm's path
+against the person's target, Servo's status codes seen, and the latency from each sample to
+the twist it gave, received here; its last line starts with `chain:` and gives the arm's
+travel. The plot shows true and estimated force and torque, the twist commands, and the
+arm's path against the target; a few frames of the arm are rendered offscreen (MuJoCo, EGL).
 """
-import math
 import os
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
 
 import numpy as np
 
-from msg_conventions import names
-from msg_conventions.share import share_path
-from msg_conventions.stamps import stamp_to_ns
-from phri_tools.latency import match_lines, wire_ns
+# MuJoCo picks its OpenGL platform when it is first imported (arm_sim imports it): offscreen
+# EGL for the frames, unless the user chose one
+os.environ.setdefault('MUJOCO_GL', 'egl')
 
-from .emulators import PtyPort, v8_degrees, v8_line
+from arm_sim.person import TASK_LENGTH, TASKS  # noqa: E402  (after MUJOCO_GL)
+from msg_conventions import names  # noqa: E402
+from msg_conventions.share import share_path  # noqa: E402
+from msg_conventions.stamps import stamp_to_ns  # noqa: E402
 
-RATE_HZ = 100.0                      # the taislab_v8 firmware's
-V8_BAUD = 500000
 GRIPPER = 'taislab_4f_compliant'
 MODEL = f'{GRIPPER}_hybrid.npz'
-# The person's arm (the closed-loop test's): lateral spring-damper [N/m, N·s/m], yaw [N·m/rad, N·m·s/rad].
-LATERAL_STIFFNESS, LATERAL_DAMPING = 200.0, 10.0
-YAW_STIFFNESS, YAW_DAMPING = 1.0, 0.2
-# (start [s], phase, lateral target [m], yaw target [rad]); None: where the arm is (let go)
-SCRIPT = ((0.0, 'hold', 0.0, 0.0), (1.0, 'push', 0.04, 0.0), (4.0, 'twist', 0.04, 0.3),
-          (10.0, 'let go', None, None))
-DURATION = 12.0
+TASK = 'guide'
+SEED = 3
+SCRIPT_SECONDS = TASK_LENGTH[TASK]
+FRAME_TIMES = (0.5, 3.5, 6.5, 9.0, 11.5)    # s into the task: hold, push, twist, path, end of the path
 
 
-class PersonAndArm:
-    """The arm's planar pose (x [m], yaw [rad]) from the twists, and the person's targets.
-
-    The person's springs live in the simulator (`hold_stiffness`), pulling the forearm
-    toward the target, that is toward -offset of the gripper from it; their dampers act on
-    the arm's motion, which the forearm follows."""
-
-    def __init__(self):
-        self.x = self.yaw = self.vx = self.wz = 0.0
-        self.target = np.zeros(2)
-        self.phase = SCRIPT[0][1]
-
-    def follow_script(self, t: float):
-        start, phase, x_t, yaw_t = [row for row in SCRIPT if row[0] <= t][-1]
-        if phase != self.phase:
-            self.phase = phase
-            self.target = (np.array([self.x, self.yaw]) if x_t is None else np.array([x_t, yaw_t]))
-
-    def offset(self) -> np.ndarray:
-        return np.array([self.x - self.target[0], 0.0, self.yaw - self.target[1]])
-
-    def damping_wrench(self) -> np.ndarray:
-        if self.phase == 'let go':
-            return np.zeros(3)
-        return np.array([-LATERAL_DAMPING * self.vx * math.cos(self.yaw), 0.0, -YAW_DAMPING * self.wz])
-
-    def hold(self, twist, dt: float):
-        """The arm holds twist [vx, vy, vz, wx, wy, wz] (gripper frame) for dt seconds."""
-        self.vx = math.cos(self.yaw) * twist[0] - math.sin(self.yaw) * twist[1]
-        self.wz = twist[5]
-        self.x += self.vx * dt
-        self.yaw += self.wz * dt
-
-
-class SimulatedGripper:
-    """The grasp simulator behind a taislab_v8 serial port, stepped in real time with the arm.
-
-    Line k goes out at k / RATE_HZ after the start; its write time (CLOCK_REALTIME, the
-    clock of the stamps) is kept to measure the latency. Commands from the driver close or
-    open the simulated grasp; all-zero PWM (the driver's relax) opens it."""
-
-    def __init__(self, port: PtyPort, latest_twist):
-        from gripper_driver.sim import GraspSimulator, Realism
-        from gripper_model.description import load_description
-        self.port = port
-        self.latest_twist = latest_twist
-        self.sim = GraspSimulator(load_description(GRIPPER), 'hold', seed=3, realism=Realism.full(),
-                                  rate_hz=RATE_HZ,
-                                  hold_stiffness=(LATERAL_STIFFNESS, LATERAL_STIFFNESS, YAW_STIFFNESS))
-        self.arm = PersonAndArm()
-        # t, write ns, line bytes, true Fx Fz Tz, x, yaw, vx, wz, in the script; from begin() on
-        self.rows: list[tuple] = []
-        self.script_start: int | None = None   # the step the person's script starts at (begin())
-        self.commands: list[bytes] = []
-        self.failures = 0
-        self._step = 0
-        self.recording = False
-        self._pending = b''
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name='simulated gripper', daemon=True)
-
-    def start(self):
-        self._thread.start()
-
-    def begin(self):
-        """The person's script starts now; the lines from here on are the demo's."""
-        self.script_start = self._step
-        self.recording = True
-
-    def finish(self):
-        """The script is over: the lines from here on are not the demo's."""
-        self.recording = False
-
-    def stop(self):
-        self._stop.set()
-        self._thread.join(timeout=5)
-
-    def _run(self):
-        from gripper_driver.sim import SimulationError
-        period = 1.0 / RATE_HZ
-        start = time.monotonic()
-        k = self._step = 0
-        while not self._stop.is_set():
-            t = k * period
-            arm = self.arm
-            arm.hold(self.latest_twist(), period)
-            begun = self.script_start is not None
-            if begun:
-                arm.follow_script(t - self.script_start * period)
-            try:
-                s = self.sim.step(t, human_wrench=arm.damping_wrench(), gripper_pose_offset=arm.offset())
-            except SimulationError:
-                self.failures += 1
-            else:
-                line = v8_line(v8_degrees(s.joints[None])[0])
-                sent = time.time_ns()
-                if self.port.write(line) and begun:
-                    self.rows.append((t - self.script_start * period, sent, len(line), *s.true_wrench,
-                                      arm.x, arm.yaw, arm.vx, arm.wz, self.recording))
-            self._read_commands()
-            k = self._step = k + 1
-            delay = start + k * period - time.monotonic()
-            if delay > 0:
-                self._stop.wait(delay)
-
-    def _read_commands(self):
-        self._pending += self.port.read()
-        while b'\n' in self._pending:
-            line, _, self._pending = self._pending.partition(b'\n')
-            self.commands.append(line + b'\n')
-            try:
-                pwm = [int(v) for v in line.split(b',')]
-            except ValueError:
-                continue
-            if any(pwm):
-                self.sim.grip(sum(pwm) > 0)
-            else:
-                self.sim.grip(False)          # relaxed servos: the grasp lets the forearm go
-
-
-def _node_commands(port: str, pipeline: bool) -> list[list[str]]:
+def _node_commands(pipeline: bool) -> list[list[str]]:
     model = str(share_path('models', MODEL))
     ros = ['--ros-args', '-r', f'__ns:={names.NAMESPACE}', '--log-level', 'warn']
-    driver = ['-p', 'protocol:=taislab_v8', '-p', f'port:={port}', '-p', f'gripper:={GRIPPER}']
+    driver = ['-p', 'backend:=sim', '-p', 'sim_profile:=topic', '-p', f'sim_seed:={SEED}', '-p', f'gripper:={GRIPPER}']
     estimator = ['-p', 'method:=hybrid', '-p', f'model_path:={model}', '-p', f'gripper:={GRIPPER}']
+    arm = [sys.executable, '-m', 'arm_sim.node', *ros, '-p', f'person_task:={TASK}', '-p', f'gripper:={GRIPPER}']
     if pipeline:
-        return [[sys.executable, '-m', 'phri_live.pipeline', *ros, *driver, *estimator]]
+        return [[sys.executable, '-m', 'phri_live.pipeline', *ros, *driver, *estimator], arm]
     return [[sys.executable, '-m', 'gripper_driver.node', *ros, *driver],
             [sys.executable, '-m', 'force_estimator.node', *ros, *estimator],
-            [sys.executable, '-m', 'compliance_controller.node', *ros]]
+            [sys.executable, '-m', 'compliance_controller.node', *ros], arm]
+
+
+def _pose_row(msg) -> tuple:
+    p, o = msg.pose.position, msg.pose.orientation
+    return (stamp_to_ns(msg.header.stamp), p.x, p.y, p.z, o.x, o.y, o.z, o.w)
 
 
 class Operator:
-    """This process's ROS side: the twists and wrenches it receives, the services it calls."""
+    """This process's ROS side: what it receives (twists, wrenches, the truth, the arm's pose
+    and joints, the person's target, Servo's status) and the services it calls."""
 
     def __init__(self):
         import rclpy
-        from geometry_msgs.msg import TwistStamped, WrenchStamped
+        from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Int8
 
         from msg_conventions.ros import contract_qos
         self.context = rclpy.Context()
@@ -198,10 +84,25 @@ class Operator:
         qos.depth = 1000
         self.twists: list[tuple] = []        # arrival ns, stamp ns, vx, wz
         self.wrenches: list[tuple] = []      # stamp ns, Fx, Fz, Tz
-        self._latest = np.zeros(6)
+        self.truth: list[tuple] = []         # stamp ns, Fx, Fz, Tz
+        self.poses: list[tuple] = []         # stamp ns, x, y, z, qx, qy, qz, qw (gripper_link in the base)
+        self.targets: list[tuple] = []       # the same, of the person's target
+        self.joints: list[tuple] = []        # stamp ns, q1..q7
+        self.statuses: dict[int, int] = {}
+
+        def wrench_row(sink):
+            return lambda m: sink.append((stamp_to_ns(m.header.stamp), m.wrench.force.x, m.wrench.force.z,
+                                          m.wrench.torque.z))
+        make = self.node.create_subscription
         self.subscriptions = [
-            self.node.create_subscription(TwistStamped, names.TWIST_CMD, self.on_twist, qos),
-            self.node.create_subscription(WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, qos)]
+            make(TwistStamped, names.TWIST_CMD, self.on_twist, qos),
+            make(WrenchStamped, names.INTERACTION_WRENCH, wrench_row(self.wrenches), qos),
+            make(WrenchStamped, names.GROUND_TRUTH_WRENCH, wrench_row(self.truth), qos),
+            make(PoseStamped, names.ARM_POSE, lambda m: self.poses.append(_pose_row(m)), qos),
+            make(PoseStamped, names.PERSON_TARGET, lambda m: self.targets.append(_pose_row(m)), qos),
+            make(JointState, names.ARM_JOINT_STATES,
+                 lambda m: self.joints.append((stamp_to_ns(m.header.stamp), *m.position)), qos),
+            make(Int8, names.SERVO_STATUS, self.on_status, qos)]
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._spinner = threading.Thread(target=self._spin, daemon=True)
@@ -216,22 +117,21 @@ class Operator:
     def on_twist(self, msg):
         now = time.time_ns()
         t = msg.twist
-        self._latest = np.array([t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z])
         self.twists.append((now, stamp_to_ns(msg.header.stamp), t.linear.x, t.angular.z))
 
-    def on_wrench(self, msg):
-        w = msg.wrench
-        self.wrenches.append((stamp_to_ns(msg.header.stamp),
-                              w.force.x, w.force.z, w.torque.z))
+    def on_status(self, msg):
+        self.statuses[msg.data] = self.statuses.get(msg.data, 0) + 1
 
-    def latest_twist(self) -> np.ndarray:
-        return self._latest
-
-    def wait_for_wrenches(self, timeout: float) -> bool:
+    def wait_for(self, what, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
-        while not self.wrenches and time.monotonic() < deadline:
+        while not what() and time.monotonic() < deadline:
             time.sleep(0.05)
-        return bool(self.wrenches)
+        return bool(what())
+
+    def wait_for_chain(self, timeout: float) -> bool:
+        # the person's target is published only once the task has started
+        return self.wait_for(lambda: all(s.get_publisher_count() > 0 for s in self.subscriptions
+                                         if s.topic_name != f'{names.NAMESPACE}/{names.PERSON_TARGET}'), timeout)
 
     def call_until(self, srv_type, name: str, request, timeout: float):
         """Call a service until it succeeds (a tare needs a still grasp, an enable a clean
@@ -242,14 +142,6 @@ class Operator:
             time.sleep(0.2)
             response = self.call(srv_type, name, request)
         return response
-
-    def wait_for_chain(self, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if all(s.get_publisher_count() > 0 for s in self.subscriptions):
-                return True
-            time.sleep(0.05)
-        return False
 
     def call(self, srv_type, service: str, request, timeout: float = 20.0):
         client = self.node.create_client(srv_type, service)
@@ -293,120 +185,196 @@ def _stop(procs, interrupted: bool) -> list[int]:
 
 def run_live(args) -> int:
     from std_srvs.srv import SetBool, Trigger
-    deployment = 'gripper_pipeline (one process)' if args.pipeline else 'three processes'
-    print(f'demo: the live chain, {deployment}: simulated taislab_v8 gripper at {RATE_HZ:g} Hz -> '
-          f'gripper_driver -> force_estimator (hybrid, {MODEL}) -> compliance_controller -> simulated arm; '
-          f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}', flush=True)
-    with tempfile.TemporaryDirectory() as tmp:
-        port = PtyPort(Path(tmp) / 'ttyGripper')
-        procs = [subprocess.Popen(cmd) for cmd in _node_commands(str(port.path), args.pipeline)]
-        operator = Operator()
-        gripper = SimulatedGripper(port, operator.latest_twist)
-        interrupted, failure = False, ''
-        try:
-            if not operator.wait_for_chain(30):
-                raise RuntimeError('the chain did not come up within 30 s')
-            gripper.start()
-            if not operator.wait_for_wrenches(30):
-                raise RuntimeError('no interaction wrench came within 30 s of the first line')
-            # as a user would: close the grasp, zero the estimate with the forearm at rest, enable
-            grip = operator.call(SetBool, 'gripper_driver/grip', SetBool.Request(data=True))
-            time.sleep(0.5)
-            tare = operator.call_until(Trigger, 'force_estimator/tare', Trigger.Request(), 10)
-            enable = operator.call_until(SetBool, 'compliance_controller/enable', SetBool.Request(data=True), 10)
-            print(f'~/grip true: {grip.message}; ~/tare: {tare.message}; ~/enable true: {enable.message}',
-                  flush=True)
-            gripper.begin()
-            started = time.monotonic()
-            while time.monotonic() - started < args.seconds:
-                time.sleep(0.1)
-            gripper.finish()
-            time.sleep(0.5)          # the last lines' twists arrive
-        except KeyboardInterrupt:
-            interrupted = True
-        except RuntimeError as exc:
-            failure = str(exc)
-        finally:
-            codes = _stop(procs, interrupted)
-            time.sleep(0.2)              # the driver's last command (relax) reaches the device
-            gripper.stop()
-            operator.close()
-            port.close()
-    relaxed = bool(gripper.commands) and gripper.commands[-1] == b'0,0,0,0\n'
-    print(f'nodes exited with {",".join(map(str, codes))}; servos relaxed at the end: '
-          f'{"yes" if relaxed else "no"}', flush=True)
+    deployment = 'gripper_pipeline (one process) and arm_sim' if args.pipeline else 'four processes'
+    print(f'demo: the live chain, {deployment}: arm_sim (MuJoCo Panda, simulated person) -> person/wrench -> '
+          f'gripper_driver (grasp simulator, {GRIPPER}) -> force_estimator (hybrid, {MODEL}) -> '
+          f'compliance_controller -> twist_cmd -> arm_sim; ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}',
+          flush=True)
+    procs = [subprocess.Popen(cmd) for cmd in _node_commands(args.pipeline)]
+    operator = Operator()
+    interrupted, failure, begun = False, '', None
+    try:
+        if not operator.wait_for_chain(60):
+            raise RuntimeError('the chain did not come up within 60 s')
+        if not operator.wait_for(lambda: operator.wrenches, 30):
+            raise RuntimeError('no interaction wrench came within 30 s')
+        # as a user would: close the grasp, zero the estimate with the forearm at rest, enable
+        grip = operator.call(SetBool, 'gripper_driver/grip', SetBool.Request(data=True))
+        time.sleep(0.5)
+        tare = operator.call_until(Trigger, 'force_estimator/tare', Trigger.Request(), 10)
+        enable = operator.call_until(SetBool, 'compliance_controller/enable', SetBool.Request(data=True), 10)
+        print(f'~/grip true: {grip.message}; ~/tare: {tare.message}; ~/enable true: {enable.message}',
+              flush=True)
+        begun = time.time_ns()
+        task = operator.call(Trigger, 'arm_sim/start_task', Trigger.Request())
+        print(f'arm_sim/start_task: {task.message}', flush=True)
+        started = time.monotonic()
+        while time.monotonic() - started < args.seconds:
+            time.sleep(0.1)
+        ended = time.time_ns()
+        time.sleep(0.5)          # the last samples' twists arrive
+    except KeyboardInterrupt:
+        interrupted = True
+    except RuntimeError as exc:
+        failure = str(exc)
+    finally:
+        codes = _stop(procs, interrupted)
+        operator.close()
+    print(f'nodes exited with {",".join(map(str, codes))}', flush=True)
     if failure:
         print(f'demo: {failure}', file=sys.stderr)
         return 1
     if interrupted:
         print('interrupted')
         return 0
-    return _report(args, gripper, operator, codes, relaxed)
+    return _report(args, operator, codes, begun, ended)
 
 
-def _report(args, gripper, operator, codes, relaxed) -> int:
+def _in_frame(rows: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """Poses [stamp, x, y, z, qx, qy, qz, qw] -> (n, 2): x along the origin's gripper X [m] and
+    the turn about its Z [rad], from the origin pose."""
+    from arm_sim.person import rotation_log
+    from phri_tools.arm_motion import rotation_from_quaternion
+    r0 = rotation_from_quaternion(origin[4:8])
+    rot = rotation_from_quaternion(rows[:, 4:8])
+    x = (rows[:, 1:4] - origin[1:4]) @ r0[:, 0]
+    yaw = np.array([rotation_log(r @ r0.T) @ r0[:, 2] for r in rot])
+    return np.column_stack([x, yaw])
+
+
+def _report(args, operator, codes, begun, ended) -> int:
     from phri_tools.metrics import format_table, wrench_metrics
-    # every line written since the script began takes part in the matching (a twist of a
-    # line after the script's end must not be given to the last line of the script)
-    sent = np.array([r[1] for r in gripper.rows], dtype=np.int64)
-    wire = wire_ns([r[2] for r in gripper.rows], V8_BAUD)
-    in_script = np.array([r[10] for r in gripper.rows], dtype=bool)
-    rows = np.array(gripper.rows, dtype=float)[in_script]
-    t, truth, pose = rows[:, 0], rows[:, 3:6], rows[:, 6:8]
+
+    def during(rows, width):
+        a = np.array(sorted(rows), dtype=float).reshape(-1, width)
+        return a[(a[:, 0] >= begun) & (a[:, 0] <= ended)]
+
+    truth, wrenches = during(operator.truth, 4), during(operator.wrenches, 4)
+    poses, targets = during(operator.poses, 8), during(operator.targets, 8)
     twists = np.array(sorted(operator.twists, key=lambda r: r[1]), dtype=float).reshape(-1, 4)
-    tw_index = match_lines(sent, wire, twists[:, 1].astype(np.int64))
-    ok = (tw_index >= 0) & (tw_index < len(rows))
-    latency = (twists[ok, 0] - sent[tw_index[ok]]) / 1e6
-    wrenches = np.array(sorted(operator.wrenches), dtype=float).reshape(-1, 4)
-    w_index = match_lines(sent, wire, wrenches[:, 0].astype(np.int64))
-    w_ok = (w_index >= 0) & (w_index < len(rows))
-    estimate = np.full((len(rows), 3), np.nan)
-    estimate[w_index[w_ok]] = wrenches[w_ok, 1:]
-    command = np.full((len(rows), 2), np.nan)
-    command[tw_index[ok]] = twists[ok, 2:]
-    enabled = t >= SCRIPT[1][0]          # the person starts pushing: the loop is closed by then
-    print(f'{len(rows)} lines written in {t[-1]:.1f} s, {int(np.isfinite(estimate[:, 0]).sum())} wrenches '
-          f'and {int(ok.sum())} twists received; simulator steps without equilibrium: {gripper.failures}')
+    twists = twists[(twists[:, 1] >= begun) & (twists[:, 1] <= ended)]
+    if not len(truth) or not len(poses) or not len(targets):
+        print('demo: no samples, arm poses or targets during the task', file=sys.stderr)
+        return 1
+    t = (truth[:, 0] - begun) * 1e-9
+    estimate = np.full((len(truth), 3), np.nan)
+    index = {int(s): k for k, s in enumerate(truth[:, 0])}
+    for row in wrenches:                               # a sample's estimate carries its stamp
+        if int(row[0]) in index:
+            estimate[index[int(row[0])]] = row[1:]
+    command = np.full((len(truth), 2), np.nan)
+    matched = np.array([int(s) in index for s in twists[:, 1]], dtype=bool)
+    for row in twists[matched]:
+        command[index[int(row[1])]] = row[2:]
+    latency = (twists[matched, 0] - twists[matched, 1]) / 1e6
+    pushing = t >= TASKS[TASK][1][0]      # from the first push on
+    print(f'{len(truth)} samples in {t[-1]:.1f} s, {int(np.isfinite(estimate[:, 0]).sum())} wrenches and '
+          f'{int(matched.sum())} twists received for them')
     print('estimate (hybrid, the node) against the simulator\'s truth, from the first push on:')
-    print(format_table([('force_estimator node', wrench_metrics(estimate[enabled], truth[enabled]))]))
-    travel, turn = np.abs(pose[:, 0]).max(), np.abs(pose[:, 1]).max()
-    print(f'arm: {100 * pose[-1, 0]:+.1f} cm and {pose[-1, 1]:+.2f} rad at the end (furthest {100 * travel:.1f} cm, '
-          f'{turn:.2f} rad); the person pulled to 4.0 cm and 0.30 rad')
+    print(format_table([('force_estimator node', wrench_metrics(estimate[pushing], truth[pushing, 1:]))]))
+    origin = targets[0]                  # the task starts where the grasp is
+    arm, target = _in_frame(poses, origin), _in_frame(targets, origin)
+    arm_t, target_t = (poses[:, 0] - begun) * 1e-9, (targets[:, 0] - begun) * 1e-9
+    gap = np.abs(np.interp(arm_t, target_t, target[:, 0]) - arm[:, 0])
+    yaw_gap = np.abs(np.interp(arm_t, target_t, target[:, 1]) - arm[:, 1])
+    let_go = TASKS[TASK][-1][0]
+    held = arm_t < let_go
+    path = float(np.linalg.norm(np.diff(poses[:, 1:4], axis=0), axis=1).sum())
+    furthest = float(np.linalg.norm(poses[:, 1:4] - origin[1:4], axis=1).max())
+    turn = float(np.abs(arm[:, 1]).max())
+    peak_x, peak_yaw = arm[np.argmax(np.abs(arm[:, 0])), 0], arm[np.argmax(np.abs(arm[:, 1])), 1]
+    print(f'arm (gripper_link in panda_link0): at most {100 * peak_x:+.1f} cm along X and {peak_yaw:+.2f} rad '
+          f'about Z from the start, {100 * furthest:.1f} cm away; at the end {100 * arm[-1, 0]:+.1f} cm and '
+          f'{arm[-1, 1]:+.2f} rad; the person\'s target went to '
+          f'{100 * target[:, 0].max():+.1f} cm / {target[:, 1].max():.2f} rad and back to '
+          f'{100 * target[target_t < let_go][-1, 0]:+.1f} cm / {target[target_t < let_go][-1, 1]:.2f} rad')
+    print(f'the arm behind the target while the person held it: median {100 * np.median(gap[held]):.1f} cm '
+          f'and {np.median(yaw_gap[held]):.2f} rad (the person\'s spring carries the force that moves the arm)')
+    seen = ', '.join(f'{code}: {n}' for code, n in sorted(operator.statuses.items()))
+    print(f'servo_status codes seen (ticks): {seen}')
     peak_v, peak_w = np.nanmax(np.abs(command[:, 0])), np.nanmax(np.abs(command[:, 1]))
     print(f'twist commands: peak |vx| {peak_v:.3f} m/s, peak |wz| {peak_w:.3f} rad/s')
     p50, p99 = np.percentile(latency, [50, 99])
-    print(f'latency, line written -> twist received: p50 {p50:.2f} ms, p99 {p99:.2f} ms, max {latency.max():.2f} ms')
-    plot_live(args.plot, t, truth, estimate, command, pose)
+    print(f'latency, sample taken -> twist received: p50 {p50:.2f} ms, p99 {p99:.2f} ms, max {latency.max():.2f} ms')
+    plot_live(args.plot, t, truth[:, 1:], estimate, command, (arm_t, arm), (target_t, target))
     print(f'plot: {Path(args.plot).resolve()}')
-    print(f'chain: line -> twist p50 {p50:.2f} ms, p99 {p99:.2f} ms ({int(ok.sum())} twists for {len(rows)} lines); '
-          f'arm moved {100 * travel:.1f} cm, turned {turn:.2f} rad; twist peak {peak_v:.3f} m/s, {peak_w:.3f} rad/s')
-    good = all(c == 0 for c in codes) and relaxed and ok.sum() >= 0.99 * len(rows)
+    frames = Path(args.plot).with_name(Path(args.plot).stem + '_arm.png')
+    print(render_frames(frames, np.array(sorted(operator.joints), dtype=float), begun))
+    print(f'chain: sample -> twist p50 {p50:.2f} ms, p99 {p99:.2f} ms ({int(matched.sum())} twists for '
+          f'{len(truth)} samples); arm travelled {100 * path:.1f} cm, furthest {100 * furthest:.1f} cm, '
+          f'turned {turn:.2f} rad; twist peak {peak_v:.3f} m/s, {peak_w:.3f} rad/s')
+    good = all(c == 0 for c in codes) and matched.sum() >= 0.99 * len(truth)
     return 0 if good else 1
 
 
-def plot_live(path, t, truth, estimate, command, pose):
+def render_frames(path: Path, joints: np.ndarray, begun: int) -> str:
+    """A strip of the arm at FRAME_TIMES of the task, rendered offscreen (MuJoCo on EGL); one
+    line saying where, or why not."""
+    try:
+        import mujoco
+
+        from arm_sim.arm import ArmSim
+        from gripper_model.description import load_description
+        mount = load_description(GRIPPER).mount
+        arm = ArmSim(mount.flange_z, mount.palm_z)
+        renderer = mujoco.Renderer(arm.model, 360, 320)
+        camera = mujoco.MjvCamera()
+        camera.lookat[:] = arm.pose().position
+        camera.distance, camera.azimuth, camera.elevation = 1.3, 150.0, -25.0
+        tiles = []
+        times = (joints[:, 0] - begun) * 1e-9
+        for t in FRAME_TIMES:
+            if times.size == 0 or t > times[-1]:
+                break
+            arm.data.qpos[:] = joints[np.searchsorted(times, t), 1:8]
+            mujoco.mj_forward(arm.model, arm.data)
+            renderer.update_scene(arm.data, camera)
+            tiles.append(renderer.render())
+        renderer.close()
+    except Exception as exc:          # no GL here: the demo goes on without frames
+        return f'frames: not rendered ({type(exc).__name__}: {exc}); set MUJOCO_GL=egl or osmesa with its library'
+    import matplotlib.image
+    path.parent.mkdir(parents=True, exist_ok=True)
+    matplotlib.image.imsave(path, np.concatenate(tiles, axis=1))
+    return (f'frames: {path.resolve()} (the arm at {", ".join(f"{t:g}" for t in FRAME_TIMES[:len(tiles)])} s, '
+            f'MuJoCo offscreen, MUJOCO_GL={os.environ["MUJOCO_GL"]})')
+
+
+def plot_live(path, t, truth, estimate, command, arm, target):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
-    panels = ((axes[0], 'force x [N]', [(truth[:, 0], 'true', 'k'), (estimate[:, 0], 'estimated (hybrid)', 'C1')]),
-              (axes[1], 'torque z [N·m]', [(truth[:, 2], 'true', 'k'), (estimate[:, 2], 'estimated (hybrid)', 'C1')]),
-              (axes[2], 'twist command', [(command[:, 0], 'vx [m/s]', 'C0'), (command[:, 1], 'wz [rad/s]', 'C3')]),
-              (axes[3], 'arm displacement', [(100 * pose[:, 0], 'x [cm]', 'C0'), (pose[:, 1], 'yaw [rad]', 'C3')]))
+    fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
+    panels = ((axes[0], 'force x [N]', [(t, truth[:, 0], 'true', 'k', '-'),
+                                        (t, estimate[:, 0], 'estimated (hybrid)', 'C1', '-')]),
+              (axes[1], 'torque z [N·m]', [(t, truth[:, 2], 'true', 'k', '-'),
+                                           (t, estimate[:, 2], 'estimated (hybrid)', 'C1', '-')]),
+              (axes[2], 'twist command', [(t, command[:, 0], 'vx [m/s]', 'C0', '-'),
+                                          (t, command[:, 1], 'wz [rad/s]', 'C3', '-')]),
+              (axes[3], "arm's path vs the target", [
+                  (arm[0], 100 * arm[1][:, 0], 'arm x [cm]', 'C0', '-'),
+                  (target[0], 100 * target[1][:, 0], "person's target x [cm]", 'C0', '--'),
+                  (arm[0], arm[1][:, 1], 'arm yaw [rad]', 'C3', '-'),
+                  (target[0], target[1][:, 1], "person's target yaw [rad]", 'C3', '--')]))
     for ax, label, lines in panels:
-        for values, name, color in lines:
-            ax.plot(t, values, color=color, label=name, lw=1.2)
+        for times, values, name, color, style in lines:
+            ax.plot(times, values, color=color, ls=style, label=name, lw=1.2)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend(loc='upper right', fontsize=8)
-    for start, phase, *_ in SCRIPT:
+    shown = set()
+    for start, phase, *_ in TASKS[TASK]:
         for ax in axes:
             ax.axvline(start, color='0.7', lw=0.8)
-        axes[0].annotate(phase, (start, 1.0), xycoords=('data', 'axes fraction'), xytext=(3, -12),
-                         textcoords='offset points', fontsize=9)
+        if phase not in shown:
+            shown.add(phase)
+            axes[0].annotate(phase, (start, 1.0), xycoords=('data', 'axes fraction'), xytext=(3, -12),
+                             textcoords='offset points', fontsize=9)
     axes[-1].set_xlabel('time [s]')
-    fig.suptitle('live closed loop: the person pushes, twists and lets go; the arm follows')
+    fig.suptitle('live closed loop on the simulated Panda: the person pushes, twists, guides along a path, '
+                 'lets go', fontsize=10)
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+

@@ -41,8 +41,9 @@ class Probe(rosutil.TestNode):
             if 'arm_sim' in status.name:
                 self.diagnostics.append({kv.key: kv.value for kv in status.values})
 
-    def send(self, twist, frame, seconds):
-        end = time.monotonic() + seconds
+    def send(self, twist, frame, seconds) -> int:
+        """Publish the twist every 10 ms for `seconds`; how many were sent."""
+        end, sent = time.monotonic() + seconds, 0
         while time.monotonic() < end:
             msg = TwistStamped()
             msg.header.stamp = self.node.get_clock().now().to_msg()
@@ -50,7 +51,9 @@ class Probe(rosutil.TestNode):
             t = msg.twist
             t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z = twist
             self.twist.publish(msg)
+            sent += 1
             time.sleep(0.01)
+        return sent
 
     def pose(self):
         """The latest (position, rotation) of gripper_link in panda_link0."""
@@ -88,11 +91,11 @@ def test_the_node_moves_the_arm_by_twists_and_publishes_its_state_and_the_person
         turned = rotation_log(r2 @ r1.T)
         assert angle(turned, r1[:, 2]) < math.radians(1.0) and np.linalg.norm(turned) > 0.1
         # another frame: refused, counted; the arm stays
-        probe.send((0.05, 0, 0, 0, 0, 0), 'tool0', 0.5)
+        sent = probe.send((0.05, 0, 0, 0, 0, 0), 'tool0', 0.5)
         time.sleep(0.3)
         assert np.linalg.norm(probe.pose()[0] - p2) < 1e-4
         assert probe.wait_until(lambda: probe.diagnostics and
-                                int(probe.diagnostics[-1]['twists_refused_unknown_frame']) >= 40, 5)
+                                int(probe.diagnostics[-1]['twists_refused_unknown_frame']) == sent, 5)
         assert {m.data for m in probe.status} == {0}
         # the person pushes: 4 cm along gripper X through their 200 N/m
         assert probe.call(Trigger, 'start_task', Trigger.Request()).success

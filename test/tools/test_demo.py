@@ -51,21 +51,25 @@ def test_phri_demo_of_a_missing_bag_is_a_clear_error(tmp_path):
 
 def test_phri_demo_live_closes_the_loop_the_arm_follows_the_push_and_the_twist(tmp_path):
     plot = tmp_path / 'live.png'
-    run = _phri_demo('--plot', plot, timeout=240)
-    # exit 0: every node exited 0, the servos were relaxed last, and 99 % of the lines
-    # written came back as twists (live_demo._report)
+    run = _phri_demo('--plot', plot, timeout=300)
+    # exit 0: every node exited 0 and 99 % of the samples came back as twists (live_demo._report)
     assert run.returncode == 0, run.stdout + run.stderr
-    assert 'nodes exited with 0,0,0; servos relaxed at the end: yes' in run.stdout
-    # The person pushes toward +4 cm and twists toward +0.3 rad (live_demo.SCRIPT): the arm
-    # follows them, so it ends on their side in both, within the controller's travel limits.
-    arm = re.search(r'arm: ([+-][\d.]+) cm and ([+-][\d.]+) rad at the end \(furthest ([\d.]+) cm, ([\d.]+) rad\)',
+    assert 'nodes exited with 0,0,0,0' in run.stdout
+    # The person (arm_sim's guide task) pushes toward +4 cm along the grasp's X and twists
+    # toward +0.3 rad about its Z first: the physics arm follows them, within the controller's
+    # travel limits.
+    arm = re.search(r'at most ([+-][\d.]+) cm along X and ([+-][\d.]+) rad about Z from the start, ([\d.]+) cm away',
                     run.stdout)
     assert arm, run.stdout
-    x_cm, yaw, furthest_cm, turn = map(float, arm.groups())
+    x_cm, yaw, furthest_cm = map(float, arm.groups())
     params = ComplianceParams()
-    assert 0.0 < x_cm and 0.0 < yaw
-    assert furthest_cm <= 100 * params.max_travel and turn <= params.max_travel_angle
+    assert 1.0 < x_cm <= 4.0 and 0.0 < yaw <= 0.3
+    assert furthest_cm <= 100 * params.max_travel and abs(yaw) <= params.max_travel_angle
+    assert 'servo_status codes seen (ticks): 0: ' in run.stdout
     chain = [line for line in run.stdout.splitlines() if line.startswith('chain:')]
     assert len(chain) == 1 and run.stdout.rstrip().splitlines()[-1] == chain[0]
+    assert re.search(r'arm travelled [\d.]+ cm', chain[0])
     assert plot.read_bytes()[:8] == PNG_MAGIC
+    # EGL (Mesa) is on this machine: the frames are rendered offscreen
+    assert (tmp_path / 'live_arm.png').read_bytes()[:8] == PNG_MAGIC, run.stdout
     assert 'Traceback' not in run.stderr
