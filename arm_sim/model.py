@@ -58,19 +58,34 @@ def _quat_x(alpha: float) -> str:
     return f'{math.cos(alpha / 2):.12g} {math.sin(alpha / 2):.12g} 0 0'
 
 
-def _link(i: int, inner: str) -> str:
+def _origin(i: int) -> tuple:
+    """Where body i (DH frame i; 8: the flange) sits in body i - 1."""
+    if i == 8:
+        return 0.0, 0.0, FLANGE_D
     a, d, alpha = DH[i - 1]
+    return a, -math.sin(alpha) * d, math.cos(alpha) * d
+
+
+def _shape(end) -> str:
+    """A link's shape for the frames: a capsule to the next frame's origin (a sphere if it is here)."""
+    x, y, z = end
+    if math.hypot(x, y, z) < 1e-9:
+        return '<geom type="sphere" size="0.06"/>'
+    return f'<geom type="capsule" fromto="0 0 0 {x:.12g} {y:.12g} {z:.12g}" size="0.05"/>'
+
+
+def _link(i: int, inner: str) -> str:
+    _, _, alpha = DH[i - 1]
     mass, com, inertia = LINK_INERTIA[i - 1]
     ixx, ixy, ixz, iyy, iyz, izz = inertia
-    pos = (a, -math.sin(alpha) * d, math.cos(alpha) * d)
+    pos = _origin(i)
     return (f'<body name="panda_link{i}" pos="{pos[0]:.12g} {pos[1]:.12g} {pos[2]:.12g}" quat="{_quat_x(alpha)}" '
             'gravcomp="1">'
             f'<inertial pos="{com[0]} {com[1]} {com[2]}" mass="{mass}" '
             f'fullinertia="{ixx} {iyy} {izz} {ixy} {ixz} {iyz}"/>'
             f'<joint name="panda_joint{i}" axis="0 0 1" range="{Q_MIN[i - 1]} {Q_MAX[i - 1]}" '
             f'actuatorfrcrange="{-TAU_MAX[i - 1]} {TAU_MAX[i - 1]}" actuatorgravcomp="true"/>'
-            f'<geom type="capsule" fromto="0 0 0 {com[0]} {com[1]} {com[2]}" size="0.05"/>'
-            f'{inner}</body>')
+            f'{_shape(_origin(i + 1))}{inner}</body>')
 
 
 def panda_mjcf(flange_z: float, palm_z: float, forearm_radius: float = 0.028) -> str:
@@ -109,7 +124,7 @@ def panda_mjcf(flange_z: float, palm_z: float, forearm_radius: float = 0.028) ->
         '<visual><global offwidth="640" offheight="480"/></visual>'
         '<worldbody><light pos="0 -1 2" dir="0 0.5 -1"/><light pos="1 1 2" dir="-0.5 -0.5 -1"/>'
         '<geom type="plane" size="1.5 1.5 0.01" rgba="0.6 0.65 0.7 1"/>'
-        f'<body name="{BASE_FRAME}"><geom type="cylinder" pos="0 0 0.05" size="0.08 0.05"/>{body}</body>'
+        f'<body name="{BASE_FRAME}">{_shape(_origin(1))}{body}</body>'
         f'</worldbody><actuator>{actuators}</actuator></mujoco>')
 
 

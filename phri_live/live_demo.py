@@ -320,7 +320,8 @@ def render_frames(path: Path, joints: np.ndarray, begun: int) -> str:
         renderer = mujoco.Renderer(arm.model, 360, 320)
         camera = mujoco.MjvCamera()
         camera.lookat[:] = arm.pose().position
-        camera.distance, camera.azimuth, camera.elevation = 1.3, 150.0, -25.0
+        camera.lookat[2] -= 0.15
+        camera.distance, camera.azimuth, camera.elevation = 1.4, 135.0, -20.0
         tiles = []
         times = (joints[:, 0] - begun) * 1e-9
         for t in FRAME_TIMES:
