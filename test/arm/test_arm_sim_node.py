@@ -117,3 +117,18 @@ def test_the_node_moves_the_arm_by_twists_and_publishes_its_state_and_the_person
         assert probe.call(SetBool, 'block', SetBool.Request(data=False)).success
     assert sim.proc.returncode == 0, sim.text()
     assert 'Traceback' not in sim.text()
+
+
+@pytest.mark.parametrize('param, value, message', [
+    ('person_task', 'dance', "person_task 'dance'"),
+    ('start_joints', '[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]', 'outside the joint limits'),
+    ('lower_singularity_threshold', '40.0', 'below hard_stop_singularity_threshold'),
+    ('servo_period', '0.5', "parameter 'servo_period'"),
+])
+def test_a_configuration_the_arm_cannot_run_is_one_fatal_line(param, value, message):
+    with NodeProcess('arm_sim.node', {param: value}) as sim:
+        sim.proc.wait(30)
+    assert sim.proc.returncode == 1, sim.text()
+    fatal = [line for line in sim.text().splitlines() if 'cannot start' in line]
+    assert len(fatal) == 1 and message in fatal[0], sim.text()
+    assert 'Traceback' not in sim.text()
