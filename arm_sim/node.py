@@ -27,45 +27,22 @@ from std_srvs.srv import SetBool, Trigger
 
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
+from msg_conventions.params import load_spec
 from msg_conventions.ros import Health, contract_qos, declare_parameters, ns_to_stamp, run_node
 
 from .arm import ArmSim
-from .model import JOINTS, READY, Pose
+from .model import JOINTS, Pose
 from .person import TASKS, PersonParams
 from .servo import NO_WARNING, STATUS_TEXT, ServoParams
 
-PARAMETERS = {
-    'gripper': (names.DEFAULT_GRIPPER, "gripper description: its mount puts gripper_link on the flange"),
-    'start_joints': (list(READY), 'the arm\'s joint angles at start [rad] (default: Franka\'s ready pose)'),
-    'servo_period': (0.01, "the Servo's period (MoveIt Servo's publish_period)", (0.001, 0.05, 's')),
-    'publish_period': (0.005, 'the simulation runs in ticks of this, each ending with arm_pose published '
-                       '(arm/joint_states, servo_status and the person\'s wrench and target: once a Servo '
-                       'period)', (0.001, 0.01, 's')),
-    'command_timeout': (0.1, "a twist older than this stops the arm (Servo's incoming_command_timeout)",
-                        (0.01, 1.0, 's')),
-    'lower_singularity_threshold': (17.0, 'condition number of the Jacobian where Servo starts to decelerate',
-                                    (2.0, 1000.0)),
-    'hard_stop_singularity_threshold': (30.0, 'condition number where Servo halts (above the lower one)',
-                                        (2.0, 1000.0)),
-    'leaving_singularity_threshold_multiplier': (2.0, 'the thresholds times this while moving away from '
-                                                 'a singularity', (1.0, 10.0)),
-    'joint_limit_margin': (0.1, 'a joint this close to its bound and commanded toward it halts the arm',
-                           (0.0, 0.5, 'rad')),
-    'person_task': ('guide', f'what the person does from ~/start_task on: one of {list(TASKS)}'),
-    'person_stiffness': (200.0, "the person's arm's stiffness toward the target", (0.0, 10000.0, 'N/m')),
-    'person_damping': (10.0, "the person's arm's damping", (0.0, 200.0, 'N·s/m')),
-    'person_rot_stiffness': (1.0, "the person's rotational stiffness", (0.0, 500.0, 'N·m/rad')),
-    'person_rot_damping': (0.2, "the person's rotational damping", (0.0, 50.0, 'N·m·s/rad')),
-    'person_delay': (0.0, "the person's reaction delay", (0.0, 0.5, 's')),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
-}
+SPEC = load_spec('arm_sim')     # arm_sim/parameters.yaml
 
 
 class ArmSimNode(Node):
 
     def __init__(self):
         super().__init__('arm_sim')
-        p = declare_parameters(self, PARAMETERS)
+        p = declare_parameters(self, SPEC)
         if p['person_task'] not in TASKS:
             raise ValueError(f"person_task {p['person_task']!r}: expected one of {list(TASKS)}")
         mount = load_description(p['gripper']).mount

@@ -1,5 +1,6 @@
-# Default parameters of arm_sim (the values the node declares), for
-# `--ros-args --params-file`. Descriptions, units and ranges: `ros2 param describe`.
+# Generated from arm_sim/parameters.yaml by `python -m msg_conventions.params --write`:
+# the node's defaults, for `--ros-args --params-file`. Descriptions, units and
+# ranges: `ros2 param describe`, or docs/arm_sim.md.
 arm_sim:
   ros__parameters:
     command_timeout: 0.1

@@ -6,7 +6,7 @@ import pytest
 from msg_conventions import names
 from msg_conventions.params import SHARED_SPEC, Parameter, ParameterError, SpecError, load_spec, parse_spec, stale
 
-NODES = ('gripper_driver', 'force_estimator', 'grip_controller')
+NODES = ('gripper_driver', 'force_estimator', 'grip_controller', 'arm_sim')
 
 
 def test_the_config_files_and_the_tables_are_generated_from_the_specs():
@@ -20,14 +20,19 @@ def test_the_choices_of_a_spec_are_those_the_code_makes():
     from gripper_driver.node import BACKENDS
     from gripper_driver.protocols import PROTOCOLS
     from gripper_driver.sim import PROFILES
+    from gripper_driver.sim_backend import TOPIC
     driver, estimator = load_spec('gripper_driver'), load_spec('force_estimator')
     assert driver['backend'].choices == ('', *BACKENDS)
     assert driver['protocol'].choices == tuple(PROTOCOLS)
-    assert driver['sim_profile'].choices == tuple(PROFILES)
+    assert driver['sim_profile'].choices == (*PROFILES, TOPIC)
     for mode in driver['close_mode'].choices:
         GraspCommand(close_mode=mode)
     assert estimator['method'].choices == tuple(METHODS)
     assert estimator['filter'].choices == tuple(FILTERS)
+    from arm_sim.model import READY
+    from arm_sim.person import TASKS
+    arm = load_spec('arm_sim')
+    assert arm['person_task'].choices == tuple(TASKS) and arm.default('start_joints') == list(READY)
 
 
 def test_what_spans_max_input_age_derives_from_its_one_default():
