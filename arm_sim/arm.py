@@ -2,10 +2,11 @@
 forearm. No rclpy; its own clock (`time`, s), stepped by `advance`.
 
 Per physics step (1 ms) the simulated joint controllers (a joint impedance as stiff as
-libfranka's default, gravity and Coriolis compensated, within the joint torque limits) track the joint
-reference, which integrates the Servo's joint velocity command; the person's wrench acts on
-the arm at gripper_link. Per Servo period the latest twist (if it is no older than the
-timeout, by this clock) becomes the next joint velocity command (servo.py).
+libfranka's default, MuJoCo's actuators: gravity compensated, the sum within the joint torque
+limits) track the joint reference, which integrates the Servo's joint velocity command; the
+person's wrench acts on the arm at gripper_link (updated every PERSON_PERIOD). Per Servo
+period the latest twist (if it is no older than the timeout, by this clock) becomes the
+next joint velocity command (servo.py).
 """
 from dataclasses import dataclass
 

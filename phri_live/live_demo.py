@@ -69,6 +69,7 @@ class Operator:
 
     def __init__(self):
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
@@ -103,6 +104,8 @@ class Operator:
             make(JointState, names.ARM_JOINT_STATES,
                  lambda m: self.joints.append((stamp_to_ns(m.header.stamp), *m.position)), qos),
             make(Int8, names.SERVO_STATUS, self.on_status, qos)]
+        self.arm_diagnostics: dict[str, str] = {}
+        make(DiagnosticArray, names.DIAGNOSTICS, self.on_diagnostics, 10)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._spinner = threading.Thread(target=self._spin, daemon=True)
@@ -118,6 +121,11 @@ class Operator:
         now = time.time_ns()
         t = msg.twist
         self.twists.append((now, stamp_to_ns(msg.header.stamp), t.linear.x, t.angular.z))
+
+    def on_diagnostics(self, msg):
+        for status in msg.status:
+            if status.name.endswith('arm_sim: arm'):
+                self.arm_diagnostics = {kv.key: kv.value for kv in status.values}
 
     def on_status(self, msg):
         self.statuses[msg.data] = self.statuses.get(msg.data, 0) + 1
@@ -290,6 +298,10 @@ def _report(args, operator, codes, begun, ended) -> int:
           f'{100 * target[target_t < let_go][-1, 0]:+.1f} cm / {target[target_t < let_go][-1, 1]:.2f} rad')
     print(f'the arm behind the target while the person held it: median {100 * np.median(gap[held]):.1f} cm '
           f'and {np.median(yaw_gap[held]):.2f} rad (the person\'s spring carries the force that moves the arm)')
+    arm_diag = operator.arm_diagnostics
+    print(f'arm_sim kept {arm_diag.get("real_time_factor", "?")} of real time (its simulated clock over the '
+          f'wall clock; below 1 the person\'s task stretches), {arm_diag.get("cpu_per_sim_second", "?")} s CPU '
+          'per simulated second')
     seen = ', '.join(f'{code}: {n}' for code, n in sorted(operator.statuses.items()))
     print(f'servo_status codes seen (ticks): {seen}')
     peak_v, peak_w = np.nanmax(np.abs(command[:, 0])), np.nanmax(np.abs(command[:, 1]))
