@@ -108,6 +108,7 @@ def cpu_seconds(pid: int) -> float:
 def node_commands(deployment: str, port: str, traced: Path | None) -> list[list[str]]:
     driver = ['-p', 'protocol:=taislab_v8', '-p', f'port:={port}']
     estimator = ['-p', 'method:=analytical']
+    controller = ['-p', 'require_enabling_device:=false']    # the chain's latency, not the device
 
     def command(module, extra):
         if traced or deployment == 'baseline':
@@ -117,11 +118,11 @@ def node_commands(deployment: str, port: str, traced: Path | None) -> list[list[
             prefix = [sys.executable, '-m', module]
         return prefix + ['--ros-args', '-r', '__ns:=/gripper', '--log-level', 'warn', *extra]
     if deployment == 'one':
-        return [command(PIPELINE_MODULE, driver + estimator)]
+        return [command(PIPELINE_MODULE, driver + estimator + controller)]
     if deployment == 'bare':
         return [[sys.executable, '-m', 'bench.chain_bare', role, *([port] if role == 'reader' else []),
                  '--ros-args', '-r', '__ns:=/gripper'] for role in ('reader', 'relay', 'controller')]
-    return [command(m, extra) for m, extra in zip(NODE_MODULES, (driver, estimator, []))]
+    return [command(m, extra) for m, extra in zip(NODE_MODULES, (driver, estimator, controller))]
 
 
 class Chain:

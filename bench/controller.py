@@ -41,12 +41,15 @@ def person_wrenches(n, seed=0) -> np.ndarray:
 def core_step_times(n=20000) -> np.ndarray:
     supervisor = Supervisor(ComplianceLaw())
     for i in range(ENABLE_MIN_ACCEPTED):
+        supervisor.on_enabling_device(True, b'd', i * PERIOD)
         supervisor.on_wrench((0, 0, 0), (0, 0, 0), 'gripper_link', i * 10_000_000, b'b', i * 10_000_000, i * PERIOD)
-    supervisor.set_enabled(True, ENABLE_MIN_ACCEPTED * PERIOD)
+    ok, message, _ = supervisor.set_enabled(True, ENABLE_MIN_ACCEPTED * PERIOD)
+    assert ok, message
     wrenches = person_wrenches(n)
     times = np.empty(n)
     for k, (fx, fz, tz) in enumerate(wrenches):
         i = k + ENABLE_MIN_ACCEPTED
+        supervisor.on_enabling_device(True, b'd', i * PERIOD)     # held, as the person does
         start = time.perf_counter()
         supervisor.on_wrench((fx, 0.0, fz), (0.0, 0.0, tz), 'gripper_link', i * 10_000_000, b'b',
                              i * 10_000_000, i * PERIOD)
@@ -59,7 +62,7 @@ def start_controller() -> subprocess.Popen:
     env.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
     return subprocess.Popen([sys.executable, '-m', 'compliance_controller.node', '--ros-args',
-                             '-r', '__ns:=/gripper'], cwd=REPO, env=env,
+                             '-r', '__ns:=/gripper', '-p', 'require_enabling_device:=false'], cwd=REPO, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 

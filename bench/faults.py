@@ -12,6 +12,15 @@ to a controller under use_sim_time, whose /clock this process steps (the system 
 shared machine is not a test's to step); the system-clock case is the supervisor's, with
 exact clocks, in test_controller_safety.
 
+Hand guiding: this process holds the enabling device (pressed from each arming on), and is
+the arm: it integrates every twist through a first-order lag of the controller's
+arm_tracking_lag (the velocity interface the controller's tolerances assume) and publishes
+the gripper's pose on arm_pose at 100 Hz. Its faults: the device released or silent, the
+protective stop, a Servo halt and a decelerate, the arm blocked, moving on its own, its pose
+gone stale (a controller with require_arm_feedback), and the travel bound reached on the
+measured pose. `ARM` is the hook for a physics arm (arm_sim): a class with the same
+`step`/`pose` as `LagArm` measures the same rows on it.
+
     python -m bench.faults      -> bench/results/faults.md
 """
 import os
@@ -22,7 +31,7 @@ import time
 
 import numpy as np
 
-from compliance_controller.safety import ENABLE_MIN_ACCEPTED
+from compliance_controller.safety import ARM_TRACKING_LAG, ENABLE_MIN_ACCEPTED
 from msg_conventions.frozen import FROZEN_AFTER
 from msg_conventions.stamps import stamp_to_ns
 
@@ -41,18 +50,48 @@ def start(module, *params):
     return subprocess.Popen(args, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
+class LagArm:
+    """The arm's velocity interface: the commanded (vx, vz, wz) through a first-order lag,
+    integrated in the turning gripper frame (base frame = the gripper frame at the start).
+    `blocked` holds it still; `drift` [m/s] moves it along x by itself; `scale` of the
+    commanded speed."""
+
+    def __init__(self, lag=ARM_TRACKING_LAG):
+        self.lag, self.scale = lag, 1.0
+        self.position, self.yaw, self.velocity = np.array([0.4, 0.0, 0.5]), 0.0, np.zeros(3)
+        self.blocked, self.drift = False, 0.0
+
+    def step(self, command, dt):
+        if self.blocked:
+            self.velocity = np.zeros(3)
+        else:
+            self.velocity = self.velocity + (self.scale * command - self.velocity) * (1.0 - np.exp(-dt / self.lag))
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        vx, vz, wz = self.velocity
+        self.position = self.position + np.array([c * vx + self.drift, s * vx, vz]) * dt
+        self.yaw += wz * dt
+
+    def pose(self):
+        return self.position.copy(), (0.0, 0.0, float(np.sin(self.yaw / 2)), float(np.cos(self.yaw / 2)))
+
+
+ARM = LagArm
+
+
 class Bench:
     def __init__(self, sim_time=False):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import TwistStamped, WrenchStamped
+        from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
         from rclpy.executors import SingleThreadedExecutor
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
+        from std_msgs.msg import Bool, Int8
         from std_srvs.srv import SetBool
 
         from msg_conventions import names
         from msg_conventions.ros import contract_qos
+        from phri_live.emulators import EnablingDevice
         self.rclpy, self.names, self.SetBool = rclpy, names, SetBool
         self.WrenchStamped, self.TwistStamped, self.JointState, self.Clock = (
             WrenchStamped, TwistStamped, JointState, Clock)
@@ -71,12 +110,37 @@ class Bench:
         self.node.create_subscription(TwistStamped, names.TWIST_CMD, self._on_twist, qos)
         self.node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self._on_diag, 10)
         self.enable_client = self.node.create_client(SetBool, 'compliance_controller/enable')
+        self.device = EnablingDevice(self.node)
+        self.Bool, self.Int8, self.PoseStamped = Bool, Int8, PoseStamped
+        self.protective_stop = self.node.create_publisher(Bool, names.PROTECTIVE_STOP, qos)
+        self.servo_status = self.node.create_publisher(Int8, names.SERVO_STATUS, qos)
+        self.arm_pose = self.node.create_publisher(PoseStamped, names.ARM_POSE, qos)
+        self.robot, self.arm_publishing, self.latest = ARM(), True, np.zeros(3)
+        self.arm_track = []       # (monotonic, position) of every pose published
+        self.node.create_timer(0.01, self._arm_tick)
         self.sim_ns = 1_000 * 10**9 if sim_time else None
         threading.Thread(target=self.executor.spin, daemon=True).start()
 
     def _on_twist(self, msg):
         with self.lock:
             self.twists.append((time.monotonic(), msg))
+        t = msg.twist
+        self.latest = np.array([t.linear.x, t.linear.z, t.angular.z])
+
+    def _arm_tick(self):
+        now = time.monotonic()      # the arm moves in real time, however late the timer runs
+        self.robot.step(self.latest, now - getattr(self, '_arm_last', now))
+        self._arm_last = now
+        if not self.arm_publishing:
+            return
+        position, q = self.robot.pose()
+        msg = self.PoseStamped()
+        msg.header.stamp, msg.header.frame_id = self.stamp(time.time_ns()), 'panda_link0'
+        p, o = msg.pose.position, msg.pose.orientation
+        p.x, p.y, p.z = map(float, position)
+        o.x, o.y, o.z, o.w = q
+        self.arm_pose.publish(msg)
+        self.arm_track.append((time.monotonic(), position))
 
     def _on_diag(self, msg):
         for s in msg.status:
@@ -112,7 +176,7 @@ class Bench:
 
     def wait_ready(self):
         assert self.enable_client.wait_for_service(timeout_sec=30.0), 'the controller did not come up'
-        while self.publisher.get_subscription_count() == 0:
+        while self.publisher.get_subscription_count() == 0 or self.device.publisher.get_subscription_count() == 0:
             time.sleep(0.01)
 
     def enable(self, on):
@@ -122,6 +186,7 @@ class Bench:
         return future.result()
 
     def arm(self):
+        self.device.press()
         for _ in range(100):
             self.stream(ENABLE_MIN_ACCEPTED)
             if self.enable(True).success:
@@ -133,15 +198,17 @@ class Bench:
             return list(self.twists[mark:])
 
 
-def reaction(bench, mark, injected, settle=0.6):
+def reaction(bench, mark, injected, settle=0.6, own_zero=False):
     """(first stop twist, zero twist [ms after injection], law commands after it, twists after
-    the zero) from the twists received since `mark`."""
+    the zero) from the twists received since `mark`. `own_zero`: only a zero of the node's own
+    counts (the law commands zero itself when the arm is commanded still)."""
     from compliance_controller.node import twist_vector
     time.sleep(settle)
     received = bench.since(mark)
     sent_ns = bench.injected_ns
     stops = [(t, m) for t, m in received if stamp_to_ns(m.header.stamp) not in bench.sent]
-    zeros = [i for i, (t, m) in enumerate(received) if not np.any(twist_vector(m))]
+    zeros = [i for i, (t, m) in enumerate(received) if not np.any(twist_vector(m))
+             and not (own_zero and stamp_to_ns(m.header.stamp) in bench.sent)]
     followed = sum(1 for t, m in received if stamp_to_ns(m.header.stamp) in bench.sent
                    and stamp_to_ns(m.header.stamp) >= sent_ns)
     first_stop = (stops[0][0] - injected) * 1e3 if stops else float('nan')
@@ -203,6 +270,124 @@ def run_controller_faults():
     return rows
 
 
+def push_and_inject(bench, inject, push, keep=True):
+    """Armed, 0.5 s of `push` [N], the fault, 0.3 s more of it (keep); the reaction."""
+    bench.arm()
+    bench.sent = set()
+    for _ in range(50):
+        ns = time.time_ns()
+        bench.sent.add(ns)
+        bench.last_ns = ns
+        bench.wrench(ns, fx=push)
+        time.sleep(PERIOD)
+    mark = len(bench.twists)
+    bench.injected_ns = time.time_ns()
+    injected = time.monotonic()
+    inject()
+    for _ in range(30 if keep else 0):
+        ns = time.time_ns()
+        bench.sent.add(ns)
+        bench.wrench(ns, fx=push)
+        time.sleep(PERIOD)
+    return reaction(bench, mark, injected, own_zero=push == 0.0) + (bench.status.get('stop_reason', '?'),)
+
+
+def run_guiding_faults():
+    """The hand-guiding inputs, into a controller with require_arm_feedback."""
+    proc = start('compliance_controller.node', 'diagnostics_period:=0.2', 'require_arm_feedback:=true')
+    bench = Bench()
+    b = bench
+    rows = []
+    faults = {   # name: (inject, undo, push [N])
+        'enabling device released': (b.device.release, b.device.press, PUSH),
+        'enabling device silent (its publisher stops)': (b.device.timer.cancel, b.device.timer.reset, PUSH),
+        'protective_stop true': (lambda: b.protective_stop.publish(b.Bool(data=True)),
+                                 lambda: b.protective_stop.publish(b.Bool(data=False)), PUSH),
+        'Servo halt (5, collision)': (lambda: b.servo_status.publish(b.Int8(data=5)),
+                                      lambda: b.servo_status.publish(b.Int8(data=0)), PUSH),
+        'arm blocked': (lambda: setattr(b.robot, 'blocked', True), lambda: setattr(b.robot, 'blocked', False),
+                        PUSH),
+        'arm moving on its own (2 cm/s, commanded still)': (lambda: setattr(b.robot, 'drift', 0.02),
+                                                             lambda: setattr(b.robot, 'drift', 0.0), 0.0),
+        'arm pose stale (require_arm_feedback)': (lambda: setattr(b, 'arm_publishing', False),
+                                                  lambda: setattr(b, 'arm_publishing', True), PUSH),
+    }
+    try:
+        bench.wait_ready()
+        while bench.arm_pose.get_subscription_count() == 0 or bench.device.publisher.get_subscription_count() == 0:
+            time.sleep(0.01)
+        for name, (inject, undo, push) in faults.items():
+            results = []
+            for _ in range(REPEATS):
+                results.append(push_and_inject(bench, inject, push))
+                undo()
+                time.sleep(0.2)
+                bench.enable(False)
+                time.sleep(0.3)
+            rows.append((name, results))
+        decelerate = [servo_decelerate(bench) for _ in range(REPEATS)]
+    finally:
+        bench.close()
+        proc.terminate()
+        proc.wait(10)
+    return rows, decelerate
+
+
+def servo_decelerate(bench):
+    """Servo's decelerate code at 20 N (0.04 m/s), then a 40 N push: (speed at the code, the
+    highest law command after it [m/s], the highest once the code is 0 again)."""
+    from compliance_controller.node import twist_vector
+    bench.arm()
+    bench.stream(50, fx=20.0)
+    bench.servo_status.publish(bench.Int8(data=1))
+    bench.stream(10, fx=20.0)
+    at_code = twist_vector(bench.twists[-1][1])[0]
+    mark = len(bench.twists)
+    bench.stream(50, fx=PUSH)
+    during = max((twist_vector(m)[0] for _, m in bench.since(mark)), default=float('nan'))
+    bench.servo_status.publish(bench.Int8(data=0))
+    mark = len(bench.twists)
+    bench.stream(50, fx=PUSH)
+    after = max((twist_vector(m)[0] for _, m in bench.since(mark)), default=float('nan'))
+    if np.isnan(during) or np.isnan(after):
+        print(f'servo decelerate: stopped ({bench.status.get("stop_reason")})', flush=True)
+    bench.enable(False)
+    time.sleep(0.3)
+    return at_code, during, after
+
+
+def run_measured_travel():
+    """max_travel 50 mm, an arm 10 % faster than commanded: where it stops on its pose."""
+    from compliance_controller.node import twist_vector
+    bound = 0.05
+    proc = start('compliance_controller.node', 'diagnostics_period:=0.2', 'require_arm_feedback:=true',
+                 f'max_travel:={bound}')
+    bench = Bench()
+    bench.robot.scale = 1.1
+    results = []
+    try:
+        bench.wait_ready()
+        while bench.arm_pose.get_subscription_count() == 0:
+            time.sleep(0.01)
+        for _ in range(REPEATS):
+            bench.arm()
+            start_at = bench.robot.position.copy()
+            mark = len(bench.twists)
+            bench.stream(150, fx=PUSH)                  # 1.5 s: 0.12 m at 0.08 m/s, were it free
+            time.sleep(0.3)
+            reached = max(float(np.linalg.norm(p - start_at)) for _, p in bench.arm_track[-200:])
+            received = bench.since(mark)
+            commanded = sum(twist_vector(m)[0] * (t1 - t0) for (t0, m), (t1, _) in zip(received, received[1:]))
+            results.append((reached, commanded, bench.status.get('stop_reason', '?')))
+            bench.enable(False)                           # the next measures from where this ended
+            time.sleep(0.3)
+    finally:
+        bench.close()
+        proc.terminate()
+        proc.wait(10)
+    return bound, results
+
+
 def _intrude(self, msg_type, topic):
     self.intruder = self.node.create_publisher(msg_type, topic, 10)
     if msg_type is self.WrenchStamped:
@@ -243,6 +428,7 @@ def run_frozen_sensor():
         from std_srvs.srv import Trigger
         tare = bench.node.create_client(Trigger, 'force_estimator/tare')
         assert tare.wait_for_service(timeout_sec=30.0)
+        bench.device.press()                # the person holds the enabling device
         for _ in range(REPEATS):
             for _ in range(20):             # a still grasp, with sensor noise: tared
                 sample(grasp + rng.normal(0, 1e-4, 12))
@@ -331,7 +517,10 @@ def fmt(values):
 
 def main():
     os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
+    load_before = os.getloadavg()[0]
     rows = run_controller_faults() + run_clock_steps()
+    guiding, decelerate = run_guiding_faults()
+    bound, travel = run_measured_travel()
     frozen = run_frozen_sensor()
     lines = [
         f'Each fault injected {REPEATS} times into a live compliance_controller (its own process, '
@@ -349,6 +538,30 @@ def main():
         sim = 'use_sim_time' in name
         lines.append(f'| {name} | {"n/a" if sim else fmt(first)} | {fmt(zero)} | '
                      f'{"n/a" if sim else max(followed)} | {max(after)} | {", ".join(sorted(set(reasons)))} |')
+    lines += ['', 'Hand guiding: this process holds the enabling device and is the arm (a first-order lag of '
+              f'{ARM_TRACKING_LAG} s, arm_pose at 100 Hz); the controller runs with require_arm_feedback. '
+              'Times from the injection [ms] as above ("moving on its own" under no push: commanded still).', '',
+              '| fault | first stop twist | zero twist | law commands after the fault | twists after the zero '
+              '| stop reason |', '|---|---|---|---|---|---|']
+    for name, results in guiding:
+        first, zero, followed, after, reasons = zip(*results)
+        lines.append(f'| {name} | {fmt(first)} | {fmt(zero)} | {max(followed)} | {max(after)} | '
+                     f'{", ".join(sorted(set(reasons)))} |')
+    at_code, during, after = (np.array(v) for v in zip(*decelerate))
+    lines += ['', 'Servo decelerate (1) at 20 N, then a 40 N push for 0.5 s, then the code 0 and 40 N for '
+              '0.5 s [m/s], min-max over the repeats:', '',
+              '| fault | speed at the code | highest law command under the code | highest after it |',
+              '|---|---|---|---|',
+              f'| Servo decelerate (1) | {at_code.min():.4f}-{at_code.max():.4f} | '
+              f'{during.min():.4f}-{during.max():.4f} | {after.min():.4f}-{after.max():.4f} |']
+    reached, commanded, reasons = zip(*travel)
+    lines += ['', f'Travel bound on the measured pose: max_travel {bound * 1e3:.0f} mm, an arm 10 % faster than '
+              'commanded, a 40 N push for 1.5 s (0.12 m were it free) [mm], min-max over the repeats:', '',
+              '| fault | the arm stopped at (measured) | the commands integrate to | stop reason |',
+              '|---|---|---|---|',
+              f'| travel reached on the measured pose | {1e3 * min(reached):.1f}-{1e3 * max(reached):.1f} | '
+              f'{1e3 * min(commanded):.1f}-{1e3 * max(commanded):.1f} | {", ".join(sorted(set(reasons)))} |',
+              '', 'The stop reason is the one once the push ended (input_timeout: no fault of the arm\'s on the way).']
     first, zero, reasons = zip(*frozen)
     lines += ['', f'Frozen sensor through a force_estimator process: a moving grasp, then bit-identical '
               f'joint_states; from the freeze [ms] (the estimator drops them after {FROZEN_AFTER} s, '
@@ -362,7 +575,8 @@ def main():
               '', 'Bounds (docs/safety.md): a ramp reaches zero within 80 ms of the stop plus a 5 ms '
               'tick; staleness starts it max_input_age (100 ms) after the last accepted wrench; a NaN or a '
               'limit is zero at once. The machine is a shared 2-core one: these times include its '
-              'scheduling delays.']
+              f'scheduling delays (load average {load_before:.1f} at the start, {os.getloadavg()[0]:.1f} at '
+              'the end).']
     write_results('faults', 'Fault injection: reaction of the live controller', lines)
 
 

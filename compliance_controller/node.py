@@ -10,11 +10,12 @@ import sys
 import time
 
 import numpy as np
-from geometry_msgs.msg import TwistStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
+from std_msgs.msg import Bool, Int8
 from std_srvs.srv import SetBool
 
 from msg_conventions import names
@@ -32,15 +33,21 @@ from .law import AXES, SPEC, ComplianceLaw, ComplianceParams, ParameterError, fr
 from .safety import (
     FAULTS,
     IMMEDIATE,
+    INPUT_REJECTIONS,
     LATCHED,
+    PAUSED,
+    PAUSES,
     RUNNING,
+    SERVO_CODES,
     STOPPING,
+    HandGuiding,
     SafetyLimits,
     Supervisor,
     loosening,
 )
 
 TICK_PERIOD = 0.005   # [s] staleness, clock and publishers checked, stop ramps published, this often
+
 
 def twist_vector(msg: TwistStamped) -> np.ndarray:
     """The 6-vector [vx, vy, vz, wx, wy, wz] of a TwistStamped."""
@@ -58,7 +65,11 @@ class ComplianceControllerNode(Node):
         params, limits = self._build(self._values())
         self.supervisor = Supervisor(ComplianceLaw(params), limits,
                                      wrench_frame=self.get_parameter('wrench_frame_id').value,
-                                     sim_time=bool(self.get_parameter('use_sim_time').value))
+                                     sim_time=bool(self.get_parameter('use_sim_time').value),
+                                     guiding=from_parameters(HandGuiding, {
+                                         p.name: p.value for p in self.get_parameters(
+                                             ('require_enabling_device', 'require_arm_feedback',
+                                              'arm_frame_id', 'arm_tracking_lag'))}))
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
@@ -67,8 +78,14 @@ class ComplianceControllerNode(Node):
         self.publisher = self.create_publisher(TwistStamped, names.TWIST_CMD, contract_qos())
         self.subscription = self.create_subscription(
             WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, sample_queue_qos(), raw=True)
+        # Hand guiding: the enabling device, the protective stop, Servo's status, the arm's pose
+        device = self.create_subscription(Bool, names.ENABLING_DEVICE, self.on_device, contract_qos())
+        stop = self.create_subscription(Bool, names.PROTECTIVE_STOP, self.on_protective_stop, contract_qos())
+        self.create_subscription(Int8, names.SERVO_STATUS, self.on_servo_status, contract_qos())
+        self.create_subscription(PoseStamped, names.ARM_POSE, self.on_arm_pose, sample_queue_qos())
         # Resolved once here: in gripper_pipeline the subscription's handle gives way to a direct call.
-        self.watched_topics = (self.subscription.topic_name, self.publisher.topic_name)
+        self.watched_topics = (self.subscription.topic_name, self.publisher.topic_name,
+                               device.topic_name, stop.topic_name)
         self.create_service(SetBool, '~/enable', self.on_enable)
         # The tick runs on the steady clock: under use_sim_time a paused /clock must not
         # pause the staleness check and the stop ramps.
@@ -78,7 +95,7 @@ class ComplianceControllerNode(Node):
 
         self.received = 0
         self.published = 0
-        self.publishers_seen = (0, 0)
+        self.publishers_seen = (0, 0, 0, 0)
         self._state = self.supervisor.state
         self._rate = RateMeter()
         self.get_logger().info(
@@ -144,6 +161,23 @@ class ComplianceControllerNode(Node):
             values[:3], values[3:], frame_id, stamp_ns, publisher_id(info), ros_ns, time.monotonic())
         self.emit(command, ros_ns)
 
+    def on_device(self, msg, info=None):
+        self.emit(self.supervisor.on_enabling_device(msg.data, publisher_id(info), time.monotonic()),
+                  self.get_clock().now().nanoseconds)
+
+    def on_protective_stop(self, msg):
+        self.emit(self.supervisor.on_protective_stop(msg.data, time.monotonic()),
+                  self.get_clock().now().nanoseconds)
+
+    def on_servo_status(self, msg):
+        self.emit(self.supervisor.on_servo_status(msg.data, time.monotonic()),
+                  self.get_clock().now().nanoseconds)
+
+    def on_arm_pose(self, msg):
+        p, q = msg.pose.position, msg.pose.orientation
+        self.emit(self.supervisor.on_arm_pose((p.x, p.y, p.z), (q.x, q.y, q.z, q.w), msg.header.frame_id,
+                                              time.monotonic()), self.get_clock().now().nanoseconds)
+
     def on_tick(self):
         self.publishers_seen = tuple(self.count_publishers(topic) for topic in self.watched_topics)
         self.supervisor.set_graph(*self.publishers_seen)
@@ -178,6 +212,9 @@ class ComplianceControllerNode(Node):
             if was_running and sv.stop_reason in FAULTS:
                 how = 'zero at once' if sv.stop_reason in IMMEDIATE else 'ramping to zero'
                 self.get_logger().error(f'stop ({sv.stop_reason}): {how}; latched until ~/enable true')
+            elif was_running and sv.stop_reason in PAUSES:
+                self.get_logger().warning(f'pause ({sv.stop_reason}): ramping to zero; follows again '
+                                          'when the enabling device is held')
             self.health.publish()
 
     def report(self):
@@ -191,6 +228,10 @@ class ComplianceControllerNode(Node):
             level, message = names.ERROR, f'latched ({sv.stop_reason}): needs ~/enable true'
         elif sv.state == STOPPING:
             level, message = names.WARN, f'stopping ({sv.stop_reason})'
+        elif sv.state == PAUSED:
+            level, message = names.WARN, f'paused ({sv.stop_reason}): hold the enabling device'
+        elif sv.state == RUNNING and sv.speed_cap is not None:
+            level, message = names.WARN, f'running, not faster: Servo {SERVO_CODES[sv.servo_code]}'
         elif sv.state == RUNNING:
             level, message = names.OK, 'running'
         else:
@@ -204,7 +245,16 @@ class ComplianceControllerNode(Node):
             'wrench_publishers': self.publishers_seen[0], 'twist_publishers': self.publishers_seen[1],
             'gain_scale': law.gain_scale, 'travel_m': f'{float(np.linalg.norm(law.position)):.4f}',
             'travel_rad': f'{abs(law.yaw):.4f}', 'enable_refusal': sv.enable_refusal(now) or 'none',
+            'enabling_device': ('not required' if not sv.guiding.require_enabling_device
+                                else 'held' if sv.device_held(now) else 'not held'),
+            'device_publishers': self.publishers_seen[2], 'protective_stop_publishers': self.publishers_seen[3],
+            'protective_stop': 'engaged' if sv.protective_stop else 'released',
+            'servo_status': f'{sv.servo_code} {SERVO_CODES[sv.servo_code]}',
+            'seconds_since_last_arm_pose': 'never' if sv.arm.latest is None else f'{sv.arm.age(now):.3f}',
+            'travel_measured_on': 'arm_pose' if sv.arm.reference is not None else 'the commands',
         }
+        values.update({f'pauses_{cause}': sv.pauses[cause] for cause in PAUSES})
+        values.update({f'rejected_{cause}': sv.rejected[cause] for cause in INPUT_REJECTIONS})
         values.update({f'rejected_{cause}': sv.rejected[cause] for cause in FAULTS})
         values.update({f'stops_{cause}': sv.faults[cause] for cause in FAULTS})
         return level, message, self.get_parameter('gripper').value, values

@@ -24,6 +24,36 @@ compliance_controller:
     default_value: gripper_link
     description: the only frame_id of interaction_wrench accepted
     read_only: true
+  # Hand guiding (docs/safety.md): ISO 10218-1 asks for an enabling device.
+  require_enabling_device:
+    type: bool
+    default_value: true
+    description: >-
+      the arm moves only while enabling_device is held (a true at most 0.1 s old); ~/enable
+      is refused while it is not
+    read_only: true
+  require_arm_feedback:
+    type: bool
+    default_value: false
+    description: ~/enable needs a fresh arm_pose, and a stale one stops
+    read_only: true
+  arm_frame_id:
+    type: string
+    default_value: panda_link0
+    description: "the arm's base frame: the only frame_id of arm_pose accepted"
+    read_only: true
+  # MoveIt Servo on a Franka (config/servo/panda_servo.yaml): its 10 ms publish period, its
+  # output smoothing and the trajectory controller behind it; 0.05 s until arm_sim measures it.
+  arm_tracking_lag:
+    type: double
+    default_value: 0.05
+    description: >-
+      time constant of the arm's velocity interface (1 / its bandwidth): the tolerance of
+      arm_pose against the commands
+    unit: s
+    read_only: true
+    validation:
+      bounds<>: [0.005, 0.5]
   force_x:
     enabled:
       type: bool

@@ -30,6 +30,22 @@ for max_input_age (monotonic receipt time), a step of the ROS clock against the 
 one, more than one publisher on the wrench topic or another on the twist topic, and the
 loop ringing (`RingingMonitor`: the gain is halved first, a second ringing stops).
 
+Hand guiding (`HandGuiding`): with `require_enabling_device` the arm moves only while the
+enabling device's last message is `true` and at most DEVICE_MAX_AGE old (`device_held`): a
+release or silence ramps the arm to zero (`paused`, not a fault), a fresh `true` lets it follow
+again from the velocity it has (acceleration-limited: no jump), and ~/enable is refused while
+it is not held. A device that toggles faster than a hand can (DEVICE_MIN_TOGGLE), or a second
+publisher of it or of the protective stop, is a fault. `protective_stop` true is a zero at
+once, latched, and ~/enable is refused until it is false again. Servo's status: a halt stops
+at once and latches; while a decelerate code lasts the commanded speeds may only fall. The
+arm's measured pose (arm.py): the travel is measured on it, an arm that does not follow the
+commands or moves on its own while commanded still is a fault, and with
+`require_arm_feedback` ~/enable needs a fresh pose and a stale one stops.
+
+    running --device released or silent--> stopping --ramp done--> paused
+    stopping (to paused), paused --device held again--> running
+    paused  --any fault--> latched
+
 The law's time step is the monotonic time between receipts; stamps are only judged.
 Pure Python: the node passes in the clocks (`ros_ns` integer nanoseconds of the node's ROS
 clock, `mono` seconds of time.monotonic()).
@@ -42,9 +58,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .arm import ArmTracker, pose_problem
 from .law import SPEC, STOP_ANGULAR_DECEL, STOP_LINEAR_DECEL, ComplianceLaw, check_fields, spec_default
 
 DISABLED, RUNNING, STOPPING, LATCHED = 'disabled', 'running', 'stopping', 'latched'
+PAUSED = 'paused'              # enabled, the enabling device released: still, follows when held
 
 # Causes a wrench is rejected for (in the order they are judged); while running each stops.
 NON_FINITE = 'non_finite_wrench'
@@ -64,9 +82,36 @@ WRENCH_PUBLISHERS = 'multiple_wrench_publishers'
 TWIST_PUBLISHERS = 'other_twist_publisher'
 OSCILLATION = 'oscillation'
 DISABLE = 'disable'
-FAULTS = REJECTIONS + (INPUT_TIMEOUT, CLOCK_JUMP, WRENCH_PUBLISHERS, TWIST_PUBLISHERS, OSCILLATION)
-# Stops without the ramp: the data is garbage, or the person is being hurt.
-IMMEDIATE = (NON_FINITE, FORCE_LIMIT, TORQUE_LIMIT)
+# Hand guiding: pauses (not faults), faults, and rejected inputs other than wrenches.
+DEVICE_RELEASED = 'device_released'
+DEVICE_SILENT = 'device_silent'
+PAUSES = (DEVICE_RELEASED, DEVICE_SILENT)
+DEVICE_PUBLISHERS = 'multiple_device_publishers'
+DEVICE_CHATTER = 'device_chatter'
+PROTECTIVE_STOP = 'protective_stop'
+STOP_PUBLISHERS = 'multiple_protective_stop_publishers'
+SERVO_HALT = 'servo_halt'
+ARM_NOT_FOLLOWING = 'arm_not_following'
+ARM_MOVING = 'arm_moving_on_its_own'
+ARM_POSE_STALE = 'arm_pose_stale'
+INVALID_ARM_POSE = 'invalid_arm_pose'
+ARM_POSE_WRONG_FRAME = 'arm_pose_wrong_frame'
+INVALID_SERVO_STATUS = 'servo_status_out_of_range'
+HAND_GUIDING_FAULTS = (DEVICE_PUBLISHERS, DEVICE_CHATTER, PROTECTIVE_STOP, STOP_PUBLISHERS, SERVO_HALT,
+                       ARM_NOT_FOLLOWING, ARM_MOVING, ARM_POSE_STALE)
+INPUT_REJECTIONS = (INVALID_ARM_POSE, ARM_POSE_WRONG_FRAME, INVALID_SERVO_STATUS)
+FAULTS = REJECTIONS + (INPUT_TIMEOUT, CLOCK_JUMP, WRENCH_PUBLISHERS, TWIST_PUBLISHERS, OSCILLATION,
+                       *HAND_GUIDING_FAULTS)
+# Stops without the ramp: the data is garbage, the person is being hurt, someone pressed
+# the stop, or the arm has halted already.
+IMMEDIATE = (NON_FINITE, FORCE_LIMIT, TORQUE_LIMIT, PROTECTIVE_STOP, SERVO_HALT)
+
+# MoveIt Servo's StatusCode.
+SERVO_CODES = {-1: 'invalid', 0: 'no warning', 1: 'decelerate for approaching singularity',
+               2: 'halt for singularity', 3: 'decelerate for leaving singularity',
+               4: 'decelerate for collision', 5: 'halt for collision', 6: 'joint bound (halt)'}
+SERVO_HALTS = (2, 5, 6)
+SERVO_DECELERATES = (1, 3, 4)
 
 # The stop ramp: law.STOP_TIME at most, at law.STOP_LINEAR_DECEL and STOP_ANGULAR_DECEL.
 # [s] a stamp ahead of the clock by more is rejected. Under use_sim_time the clock comes in
@@ -76,6 +121,17 @@ MAX_STAMP_LEAD = 0.005
 CLOCK_JUMP_TOLERANCE = 0.02            # [s] ROS clock against monotonic, between two ticks
 ENABLE_MIN_ACCEPTED = 5                # consecutive accepted wrenches before ~/enable true
 RINGING_GAIN_SCALE = 0.5               # the first ringing halves the gains, the second stops
+# [s] the enabling device is held while its last message is true and no older than this
+# (INTERFACE: at most 0.1 s; the device publishes at >= 20 Hz while held).
+DEVICE_MAX_AGE = 0.1
+# [s] two changes of the device within less than this are not a hand: a person taps a
+# switch at most about 7 times a second (70 ms per press or release); contact bounce and a
+# flapping line are faster.
+DEVICE_MIN_TOGGLE = 0.05
+# [s] the arm's velocity interface as a first-order lag (1 / its bandwidth): the parameter's
+# default (compliance_controller/parameters.yaml says where it comes from).
+ARM_TRACKING_LAG = spec_default('arm_tracking_lag')
+
 
 @dataclass(frozen=True)
 class SafetyLimits:
@@ -90,6 +146,20 @@ class SafetyLimits:
 
     def with_changes(self, **changes) -> SafetyLimits:
         return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class HandGuiding:
+    """The inputs of hand guiding the node is configured for (read-only parameters; defaults
+    and ranges from law.SPEC)."""
+
+    require_enabling_device: bool = spec_default('require_enabling_device')
+    require_arm_feedback: bool = spec_default('require_arm_feedback')
+    arm_frame_id: str = spec_default('arm_frame_id')       # arm_pose's only frame_id
+    arm_tracking_lag: float = ARM_TRACKING_LAG
+
+    def __post_init__(self):
+        check_fields(self)
 
 
 @dataclass
@@ -200,8 +270,17 @@ class Supervisor:
     by more than max_input_age at once)."""
 
     def __init__(self, law: ComplianceLaw, limits: SafetyLimits | None = None,
-                 wrench_frame: str = 'gripper_link', sim_time: bool = False):
+                 wrench_frame: str = 'gripper_link', sim_time: bool = False,
+                 guiding: HandGuiding | None = None):
         self.law = law
+        self.guiding = guiding or HandGuiding()
+        self.device = None               # (value, receipt mono) of the last device message
+        self.device_publisher = None
+        self.device_changed = -math.inf  # monotonic time of the device's last change
+        self.protective_stop = False
+        self.servo_code = 0
+        self.speed_cap: np.ndarray | None = None   # (linear, angular) while Servo decelerates
+        self.arm = ArmTracker(self.guiding.arm_tracking_lag)
         self.limits = limits or SafetyLimits()
         self.wrench_frame = wrench_frame
         self.sim_time = sim_time
@@ -209,6 +288,7 @@ class Supervisor:
         self.stop_reason = ''            # the fault (or disable) of the last stop
         self.rejected = Counter()        # wrenches rejected, by cause, in every state
         self.faults = Counter()          # stops, by cause
+        self.pauses = Counter()          # the enabling device released or silent while running
         self.events = []                 # (cause, detail) not yet logged: the node drains it
         self.ringing = RingingMonitor()
         self.ramp: Ramp | None = None
@@ -244,7 +324,7 @@ class Supervisor:
             self.events.append((cause, detail))
             if self.state == RUNNING or (self.state == STOPPING and cause in IMMEDIATE):
                 return self._stop(cause, mono)
-            return stop
+            return self._fault_while_paused(cause) or stop
         self.consecutive_accepted += 1
         self.last_stamp, self.last_receipt = int(stamp_ns), mono
         self.latest = np.concatenate([force, torque])
@@ -252,7 +332,11 @@ class Supervisor:
             return stop
         dt = 0.0 if self._law_receipt is None else min(mono - self._law_receipt, self.limits.max_input_age)
         self._law_receipt = mono
+        self._measured_travel(mono)
         twist = self.law.step(wrench_components(force, torque), max(dt, 0.0))
+        if self.speed_cap is not None:
+            twist = self._hold_speed()
+        self.arm.commanded(self.law.velocity, mono)
         if self.ringing.update(mono, self.law.velocity, self._speed_limits()):
             if self.law.gain_scale > RINGING_GAIN_SCALE:
                 self.law.gain_scale = RINGING_GAIN_SCALE
@@ -304,6 +388,9 @@ class Supervisor:
             if self.last_receipt is None or mono - self.last_receipt > self.limits.max_input_age:
                 self.events.append((INPUT_TIMEOUT, f'no accepted wrench for {self.limits.max_input_age} s'))
                 return self._stop(INPUT_TIMEOUT, mono)
+        guiding = self._guiding_check(mono)
+        if guiding is not None:
+            return guiding
         if self.state == STOPPING:
             return self._ramp_command(mono)
         return None
@@ -330,9 +417,15 @@ class Supervisor:
         self.events.append((cause, detail))
 
     # The graph --------------------------------------------------------------------------
-    def set_graph(self, wrench_publishers: int, twist_publishers: int):
-        """Publisher counts on the wrench topic and on the twist topic (ours included)."""
+    def set_graph(self, wrench_publishers: int, twist_publishers: int, device_publishers: int = 0,
+                  stop_publishers: int = 0):
+        """Publisher counts on the wrench topic, the twist topic (ours included), the
+        enabling device's and the protective stop's."""
         faults = {}
+        if device_publishers > 1:
+            faults[DEVICE_PUBLISHERS] = f'{device_publishers} publishers on the enabling device topic'
+        if stop_publishers > 1:
+            faults[STOP_PUBLISHERS] = f'{stop_publishers} publishers on the protective stop topic'
         if wrench_publishers > 1:
             faults[WRENCH_PUBLISHERS] = f'{wrench_publishers} publishers on the wrench topic'
         if twist_publishers > 1:
@@ -346,7 +439,7 @@ class Supervisor:
         """The publisher faults that are an ERROR now (another twist source is fine while
         disabled: that is what disabled is for)."""
         faults = {c: d for c, d in self.graph_faults.items()
-                  if c == WRENCH_PUBLISHERS or self.state != DISABLED}
+                  if c != TWIST_PUBLISHERS or self.state != DISABLED}
         return '; '.join(faults.values())
 
     # Enable -----------------------------------------------------------------------------
@@ -357,11 +450,13 @@ class Supervisor:
                 return True, 'already enabled', None
             if self.state == STOPPING:
                 return False, f'refused: still stopping ({self.stop_reason})', None
+            if self.state == PAUSED:
+                return True, 'already enabled (paused: hold the enabling device)', None
             refusal = self.enable_refusal(mono)
             if refusal:
                 return False, f'refused: {refusal}', None
             cleared = f' (cleared the latched {self.stop_reason} stop)' if self.state == LATCHED else ''
-            self._arm()
+            self._arm(mono)
             return True, 'enabled' + cleared, None
         if self.state == DISABLED:
             return True, 'already disabled', None
@@ -371,6 +466,7 @@ class Supervisor:
             self.ramp.end_state = DISABLED
             return True, 'disabling: stopping', None
         self.state = DISABLED
+        self.arm.stop()
         return True, 'disabled', Command(np.zeros(6), None, DISABLE)
 
     def enable_refusal(self, mono: float) -> str:
@@ -390,20 +486,24 @@ class Supervisor:
                                          p.enabled, p.deadband):
             if on and abs(value) > band:
                 return f'{axis} reads {value:.2f}, outside its deadband {band}: let go first'
-        return ''
+        return self.guiding_refusal(mono)
 
-    def _arm(self):
+    def _arm(self, mono: float):
         self.law.reset()
         self.law.gain_scale = 1.0
         self.ringing.reset()
         self._law_receipt = None
         self.ramp = None
+        self.speed_cap = None if self.servo_code not in SERVO_DECELERATES else np.zeros(2)
+        self.arm.start(mono, self.arm.age(mono) <= self.limits.max_input_age)
         self.state = RUNNING
 
     # Stops ------------------------------------------------------------------------------
     def _stop(self, reason: str, mono: float, end_state: str = LATCHED) -> Command:
-        if reason != DISABLE:
+        if reason in FAULTS:
             self.faults[reason] += 1
+        elif reason in PAUSES:
+            self.pauses[reason] += 1
         self.stop_reason = reason
         velocity = self.law.velocity.copy()
         if self.ramp is not None and self.ramp.end_state == DISABLED:
@@ -411,7 +511,7 @@ class Supervisor:
         if reason in IMMEDIATE or not np.any(velocity):
             self.law.velocity[:] = 0.0
             self.ramp = None
-            self.state = end_state
+            self._end(end_state, mono)
             return Command(np.zeros(6), None, reason)
         self.ramp = Ramp(mono, velocity, ramp_duration(velocity), end_state)
         self.state = STOPPING
@@ -420,10 +520,20 @@ class Supervisor:
     def _ramp_command(self, mono: float) -> Command:
         ramp = self.ramp
         if ramp.done(mono):
-            self.state, self.ramp = ramp.end_state, None
+            self.ramp = None
             self.law.velocity[:] = 0.0
+            self._end(ramp.end_state, mono)
             return Command(np.zeros(6), None, self.stop_reason)
-        return Command(self.law.twist(ramp.at(mono)), None, self.stop_reason)
+        velocity = ramp.at(mono)
+        self.arm.commanded(velocity, mono)
+        return Command(self.law.twist(velocity), None, self.stop_reason)
+
+    def _end(self, state: str, mono: float):
+        """A stop is over: the arm was sent zero."""
+        self.state = state
+        self.arm.commanded(np.zeros(3), mono)
+        if state != PAUSED:
+            self.arm.stop()
 
     def _speed_limits(self) -> np.ndarray:
         p = self.law.params
@@ -431,3 +541,150 @@ class Supervisor:
 
     def set_limits(self, limits: SafetyLimits):
         self.limits = limits
+
+    # Hand guiding ------------------------------------------------------------------------
+    def device_held(self, mono: float) -> bool:
+        """The enabling device's last message is true and at most DEVICE_MAX_AGE old."""
+        return self.device is not None and self.device[0] and mono - self.device[1] <= DEVICE_MAX_AGE
+
+    def on_enabling_device(self, held: bool, publisher, mono: float) -> Command | None:
+        if not self.guiding.require_enabling_device:
+            return None
+        held = bool(held)
+        if publisher is not None and publisher != self.device_publisher:
+            if self.device_publisher is not None and self.device is not None and \
+                    mono - self.device[1] <= DEVICE_MAX_AGE:
+                return self._guiding_fault(DEVICE_PUBLISHERS, 'an enabling device message from a second '
+                                           'publisher', mono)
+            self.device_publisher = publisher
+        if self.device is not None and held != self.device[0]:
+            since = mono - self.device_changed
+            self.device_changed = mono
+            if since < DEVICE_MIN_TOGGLE:
+                self.device = (held, mono)
+                return self._guiding_fault(DEVICE_CHATTER, f'the enabling device changed twice within '
+                                           f'{since * 1e3:.0f} ms (a hand takes >= '
+                                           f'{DEVICE_MIN_TOGGLE * 1e3:.0f} ms)', mono)
+        elif self.device is None:
+            self.device_changed = mono
+        self.device = (held, mono)
+        if held:
+            return self._resume(mono)
+        if self.state == RUNNING:
+            self.events.append((DEVICE_RELEASED, 'the enabling device was released: ramping to zero, '
+                                'follows again when it is held'))
+            return self._stop(DEVICE_RELEASED, mono, end_state=PAUSED)
+        return None
+
+    def on_protective_stop(self, engaged: bool, mono: float) -> Command | None:
+        self.protective_stop = bool(engaged)
+        if engaged:
+            return self._guiding_fault(PROTECTIVE_STOP, 'the protective stop is engaged', mono)
+        return None
+
+    def on_servo_status(self, code: int, mono: float) -> Command | None:
+        code = int(code)
+        if code not in SERVO_CODES:
+            self.faults_seen(INVALID_SERVO_STATUS, f'Servo status {code} is no StatusCode (-1 to 6)')
+            return None
+        before, self.servo_code = self.servo_code, code
+        if code in SERVO_DECELERATES:
+            if self.speed_cap is None:
+                self.speed_cap = self._speeds()
+        else:
+            self.speed_cap = None
+        if code in SERVO_HALTS and before != code:
+            return self._guiding_fault(SERVO_HALT, f'Servo status {code}: {SERVO_CODES[code]}', mono)
+        return None
+
+    def on_arm_pose(self, position, quaternion, frame_id: str, mono: float) -> Command | None:
+        problem = pose_problem(position, quaternion)
+        if problem:
+            self.faults_seen(INVALID_ARM_POSE, problem)
+            return None
+        if frame_id != self.guiding.arm_frame_id:
+            self.faults_seen(ARM_POSE_WRONG_FRAME, f'arm_pose in {frame_id!r}, expected '
+                             f'{self.guiding.arm_frame_id!r}')
+            return None
+        found = self.arm.pose(position, quaternion, mono)
+        if self.speed_cap is not None:
+            self.arm.reanchor()          # Servo slows the arm: slower than commanded is right
+        elif found is not None and self.state in (RUNNING, STOPPING, PAUSED):
+            kind, detail = found
+            return self._guiding_fault(ARM_MOVING if kind == 'still' else ARM_NOT_FOLLOWING, detail, mono)
+        return None
+
+    def guiding_refusal(self, mono: float) -> str:
+        """Why hand guiding refuses ~/enable now ('' when it does not)."""
+        if self.protective_stop:
+            return 'the protective stop is engaged: release it first'
+        if self.servo_code in SERVO_HALTS:
+            return f'Servo reports {self.servo_code} ({SERVO_CODES[self.servo_code]})'
+        if self.guiding.require_enabling_device and not self.device_held(mono):
+            return 'the enabling device is not held'
+        if self.guiding.require_arm_feedback and self.arm.age(mono) > self.limits.max_input_age:
+            return 'no fresh arm_pose (require_arm_feedback)'
+        return ''
+
+    def _guiding_check(self, mono: float) -> Command | None:
+        """At each tick: the device gone silent, the pose gone stale."""
+        if self.state not in (RUNNING, PAUSED):
+            return None
+        if self.state == PAUSED and self.graph_faults:
+            return self._fault_while_paused(next(iter(self.graph_faults)))
+        if self.guiding.require_arm_feedback and self.arm.age(mono) > self.limits.max_input_age:
+            return self._guiding_fault(ARM_POSE_STALE, f'no arm_pose for {self.limits.max_input_age} s', mono)
+        if self.state == RUNNING and self.guiding.require_enabling_device and not self.device_held(mono):
+            self.events.append((DEVICE_SILENT, f'no enabling device message for {DEVICE_MAX_AGE} s: '
+                                'ramping to zero'))
+            return self._stop(DEVICE_SILENT, mono, end_state=PAUSED)
+        return None
+
+    def _guiding_fault(self, cause: str, detail: str, mono: float) -> Command | None:
+        """A hand-guiding fault: counted, and a stop in every state but disabled and latched."""
+        self.faults_seen(cause, detail)
+        if self.state == RUNNING or (self.state == STOPPING and cause in IMMEDIATE):
+            return self._stop(cause, mono)
+        return self._fault_while_paused(cause)
+
+    def _fault_while_paused(self, cause: str) -> None:
+        """A fault while paused (or ramping to the pause) latches: the arm stays still."""
+        if self.state == PAUSED:
+            self.faults[cause] += 1
+            self.stop_reason, self.state = cause, LATCHED
+            self.arm.stop()
+        elif self.state == STOPPING and self.ramp.end_state == PAUSED:
+            self.faults[cause] += 1
+            self.stop_reason, self.ramp.end_state = cause, LATCHED
+        return None
+
+    def _resume(self, mono: float) -> Command | None:
+        """The device is held again: follow from the velocity the arm has now."""
+        if self.state == STOPPING and self.ramp.end_state == PAUSED:
+            self.law.velocity[:] = self.ramp.at(mono)
+        elif self.state != PAUSED:
+            return None
+        self.ramp, self.state = None, RUNNING
+        self._law_receipt = None
+        self.events.append(('device_held', 'the enabling device is held: following again'))
+        return None
+
+    def _speeds(self) -> np.ndarray:
+        v = self.law.velocity
+        return np.array([math.hypot(v[0], v[1]), abs(v[2])])
+
+    def _hold_speed(self) -> np.ndarray:
+        """While Servo decelerates the commanded speeds may fall, never rise."""
+        v = self.law.velocity
+        linear, angular = self._speeds()
+        if linear > self.speed_cap[0]:
+            v[:2] *= self.speed_cap[0] / linear
+        if angular > self.speed_cap[1]:
+            v[2] *= self.speed_cap[1] / angular
+        self.speed_cap = self._speeds()
+        return self.law.twist(v)
+
+    def _measured_travel(self, mono: float):
+        """With a fresh measured pose the law's travel is the arm's, not its own integral."""
+        if self.arm.reference is not None and self.arm.age(mono) <= self.limits.max_input_age:
+            self.law.position, self.law.yaw = self.arm.travel()

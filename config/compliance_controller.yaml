@@ -3,6 +3,8 @@
 # ranges: `ros2 param describe`, or docs/compliance_controller.md.
 compliance_controller:
   ros__parameters:
+    arm_frame_id: panda_link0
+    arm_tracking_lag: 0.05
     command_frame_rpy:
     - 0.0
     - 0.0
@@ -28,6 +30,8 @@ compliance_controller:
     max_linear_speed: 0.2
     max_travel: 0.3
     max_travel_angle: 0.7853981633974483
+    require_arm_feedback: false
+    require_enabling_device: true
     torque_limit: 2.4
     torque_z.deadband: 0.1
     torque_z.enabled: true

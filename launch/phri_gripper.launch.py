@@ -2,7 +2,8 @@
 
     ros2 launch phri_gripper phri_gripper.launch.py gripper:=taislab_4f_compliant \
         backend:=serial port:=/dev/ttyACM0 protocol:=taislab_v8 namespace:=gripper \
-        twist_topic:=/servo_node/delta_twist_cmds
+        twist_topic:=/servo_node/delta_twist_cmds servo_status_topic:=/servo_node/status \
+        arm_pose_topic:=/franka_robot_state_broadcaster/current_pose
 
 robot_state_publisher turns the driver's joint_states into the gripper's tf from
 urdf/<gripper>.urdf.xacro; each node reads its defaults from config/<node>.yaml. With
@@ -26,6 +27,14 @@ ARGUMENTS = {
     'protocol': ('taislab_v8', 'serial protocol: taislab_v8 or phri_frame_v1'),
     'namespace': ('gripper', 'namespace of the nodes and their topics'),
     'twist_topic': ('twist_cmd', "the controller's output; /servo_node/delta_twist_cmds for MoveIt Servo"),
+    # hand guiding: the controller's further inputs (docs/safety.md)
+    'enabling_device_topic': ('enabling_device', 'the enabling device (std_msgs/Bool, true while held)'),
+    'protective_stop_topic': ('protective_stop', 'the protective stop (std_msgs/Bool, true: stop)'),
+    'servo_status_topic': ('servo_status', "MoveIt Servo's status (std_msgs/Int8): /servo_node/status"),
+    'arm_pose_topic': ('arm_pose', "gripper_link's measured pose in the arm's base frame "
+                       "(geometry_msgs/PoseStamped), e.g. a robot state broadcaster's current pose"),
+    'require_enabling_device': ('true', 'the arm moves only while the enabling device is held'),
+    'require_arm_feedback': ('false', 'enable needs a fresh arm_pose and a stale one stops'),
 }
 
 
@@ -50,6 +59,12 @@ def generate_launch_description():
         Node(package='phri_gripper', executable='force_estimator', namespace=arg['namespace'],
              parameters=[config('force_estimator'), gripper]),
         Node(package='phri_gripper', executable='compliance_controller', namespace=arg['namespace'],
-             parameters=[config('compliance_controller'), gripper],
-             remappings=[('twist_cmd', arg['twist_topic'])]),
+             parameters=[config('compliance_controller'), gripper, {
+                 'require_enabling_device': ParameterValue(arg['require_enabling_device'], value_type=bool),
+                 'require_arm_feedback': ParameterValue(arg['require_arm_feedback'], value_type=bool)}],
+             remappings=[('twist_cmd', arg['twist_topic']),
+                         ('enabling_device', arg['enabling_device_topic']),
+                         ('protective_stop', arg['protective_stop_topic']),
+                         ('servo_status', arg['servo_status_topic']),
+                         ('arm_pose', arg['arm_pose_topic'])]),
     ])

@@ -23,6 +23,11 @@ CONTACT_FORCES = 'contact_forces'      # estimator: per-finger normal / tangenti
 INTENT = 'intent'                      # estimator: the intended force in the X-Z plane, zero for none
 LIMB_POSE = 'limb_pose'                # estimator: the forearm's estimated displacement in the grasp
 DIAGNOSTICS = '/diagnostics'
+# Hand guiding (the compliance controller's further inputs)
+ENABLING_DEVICE = 'enabling_device'    # std_msgs/Bool: true only while held, >= 20 Hz
+PROTECTIVE_STOP = 'protective_stop'    # std_msgs/Bool: true stops now and latches
+SERVO_STATUS = 'servo_status'          # std_msgs/Int8: MoveIt Servo's StatusCode
+ARM_POSE = 'arm_pose'                  # geometry_msgs/PoseStamped: gripper_link in the arm's base frame
 
 # Per-finger joint roles, in the order the core's arrays use: [θa, θ1, θ2].
 JOINT_ROLES = ('actuator', 'proximal', 'distal')

@@ -1,4 +1,5 @@
-"""Devices on pseudo-terminals, for tests and for running the driver without hardware.
+"""Devices on pseudo-terminals, for tests and for running the driver without hardware, and
+the hand-guiding enabling device a person holds (`EnablingDevice`, on a ROS node).
 
 `PtyPort` is a pseudo-terminal whose device side is reachable at a fixed path (a symlink),
 so it can be unplugged (the pty closes and the path disappears, as a pulled USB cable
@@ -236,3 +237,33 @@ def main(argv=None):
 
 if __name__ == '__main__':
     raise SystemExit(main())
+
+
+class EnablingDevice:
+    """A simulated three-position enabling device on `node`: publishes `enabling_device` at
+    `rate_hz`, true while pressed (as the real switch does in its middle position), false
+    while released. Starts released; the node's executor must spin."""
+
+    def __init__(self, node, rate_hz: float = 50.0, topic: str = 'enabling_device'):
+        from std_msgs.msg import Bool
+
+        from msg_conventions.ros import contract_qos
+        self.node, self.Bool = node, Bool
+        self.held = False
+        self.publisher = node.create_publisher(Bool, topic, contract_qos())
+        self.timer = node.create_timer(1.0 / rate_hz, self.publish)
+
+    def publish(self):
+        self.publisher.publish(self.Bool(data=self.held))
+
+    def press(self):
+        self.held = True
+        self.publish()
+
+    def release(self):
+        self.held = False
+        self.publish()
+
+    def close(self):
+        self.node.destroy_timer(self.timer)
+        self.node.destroy_publisher(self.publisher)

@@ -11,10 +11,12 @@ the arm: a closed loop, live, at the firmware's 100 Hz.
 
 The person (a spring-damper arm of their own, as in the closed-loop test): holds still,
 pushes the forearm sideways (a target 4 cm away), twists it (a target 0.3 rad away), then
-lets go (stops pulling). The summary gives the estimate against the simulator's truth, the
-arm's travel, and the latency from each line written on the port to the twist it gave,
-received here; its last line starts with `chain:`. The plot shows true and estimated force
-and torque, the twist commands and the arm's displacement.
+lets go (stops pulling) and releases the enabling device (`EnablingDevice`, held from the
+enable on): the arm ramps to a stop and no law command follows. The summary gives the
+estimate against the simulator's truth, the arm's travel, and the latency from each line
+written on the port to the twist it gave, received here; its last line starts with
+`chain:`. The plot shows true and estimated force and torque, the twist commands (with the
+time the enabling device was held) and the arm's displacement.
 """
 import math
 import os
@@ -33,7 +35,7 @@ from msg_conventions.share import share_path
 from msg_conventions.stamps import stamp_to_ns
 from phri_tools.latency import match_lines, wire_ns
 
-from .emulators import PtyPort, v8_degrees, v8_line
+from .emulators import EnablingDevice, PtyPort, v8_degrees, v8_line
 
 RATE_HZ = 100.0                      # the taislab_v8 firmware's
 V8_BAUD = 500000
@@ -46,6 +48,7 @@ YAW_STIFFNESS, YAW_DAMPING = 1.0, 0.2
 SCRIPT = ((0.0, 'hold', 0.0, 0.0), (1.0, 'push', 0.04, 0.0), (4.0, 'twist', 0.04, 0.3),
           (10.0, 'let go', None, None))
 DURATION = 12.0
+RELEASE_AT = SCRIPT[-1][0]           # [s] the person lets go and releases the enabling device
 
 
 class PersonAndArm:
@@ -89,7 +92,7 @@ class SimulatedGripper:
     clock of the stamps) is kept to measure the latency. Commands from the driver close or
     open the simulated grasp; all-zero PWM (the driver's relax) opens it."""
 
-    def __init__(self, port: PtyPort, latest_twist):
+    def __init__(self, port: PtyPort, latest_twist, release_device=lambda: None):
         from gripper_driver.sim import GraspSimulator, Realism
         from gripper_model.description import load_description
         self.port = port
@@ -103,6 +106,8 @@ class SimulatedGripper:
         self.script_start: int | None = None   # the step the person's script starts at (begin())
         self.commands: list[bytes] = []
         self.failures = 0
+        self.released_at = math.inf          # [s] of the script: the enabling device released
+        self.release_device = release_device
         self._step = 0
         self.recording = False
         self._pending = b''
@@ -137,6 +142,9 @@ class SimulatedGripper:
             begun = self.script_start is not None
             if begun:
                 arm.follow_script(t - self.script_start * period)
+                if t - self.script_start * period >= RELEASE_AT and self.released_at == math.inf:
+                    self.released_at = t - self.script_start * period    # by the script's clock
+                    self.release_device()
             try:
                 s = self.sim.step(t, human_wrench=arm.damping_wrench(), gripper_pose_offset=arm.offset())
             except SimulationError:
@@ -202,6 +210,7 @@ class Operator:
         self.subscriptions = [
             self.node.create_subscription(TwistStamped, names.TWIST_CMD, self.on_twist, qos),
             self.node.create_subscription(WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, qos)]
+        self.device = EnablingDevice(self.node)       # the person's, by the gripper
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._spinner = threading.Thread(target=self._spin, daemon=True)
@@ -301,7 +310,7 @@ def run_live(args) -> int:
         port = PtyPort(Path(tmp) / 'ttyGripper')
         procs = [subprocess.Popen(cmd) for cmd in _node_commands(str(port.path), args.pipeline)]
         operator = Operator()
-        gripper = SimulatedGripper(port, operator.latest_twist)
+        gripper = SimulatedGripper(port, operator.latest_twist, operator.device.release)
         interrupted, failure = False, ''
         try:
             if not operator.wait_for_chain(30):
@@ -313,6 +322,7 @@ def run_live(args) -> int:
             grip = operator.call(SetBool, 'gripper_driver/grip', SetBool.Request(data=True))
             time.sleep(0.5)
             tare = operator.call_until(Trigger, 'force_estimator/tare', Trigger.Request(), 10)
+            operator.device.press()
             enable = operator.call_until(SetBool, 'compliance_controller/enable', SetBool.Request(data=True), 10)
             print(f'~/grip true: {grip.message}; ~/tare: {tare.message}; ~/enable true: {enable.message}',
                   flush=True)
@@ -365,6 +375,7 @@ def _report(args, gripper, operator, codes, relaxed) -> int:
     command = np.full((len(rows), 2), np.nan)
     command[tw_index[ok]] = twists[ok, 2:]
     enabled = t >= SCRIPT[1][0]          # the person starts pushing: the loop is closed by then
+    held = t < gripper.released_at
     print(f'{len(rows)} lines written in {t[-1]:.1f} s, {int(np.isfinite(estimate[:, 0]).sum())} wrenches '
           f'and {int(ok.sum())} twists received; simulator steps without equilibrium: {gripper.failures}')
     print('estimate (hybrid, the node) against the simulator\'s truth, from the first push on:')
@@ -374,17 +385,24 @@ def _report(args, gripper, operator, codes, relaxed) -> int:
           f'{turn:.2f} rad); the person pulled to 4.0 cm and 0.30 rad')
     peak_v, peak_w = np.nanmax(np.abs(command[:, 0])), np.nanmax(np.abs(command[:, 1]))
     print(f'twist commands: peak |vx| {peak_v:.3f} m/s, peak |wz| {peak_w:.3f} rad/s')
+    followed_after = int(np.isfinite(command[~held, 0]).sum())
+    print(f'enabling device: held from the enable, released at {gripper.released_at:.2f} s; law commands '
+          f'after the release: {followed_after}; the last twist: {twists[-1, 2]:+.3f} m/s, '
+          f'{twists[-1, 3]:+.3f} rad/s')
     p50, p99 = np.percentile(latency, [50, 99])
     print(f'latency, line written -> twist received: p50 {p50:.2f} ms, p99 {p99:.2f} ms, max {latency.max():.2f} ms')
-    plot_live(args.plot, t, truth, estimate, command, pose)
+    plot_live(args.plot, t, truth, estimate, command, pose, gripper.released_at)
     print(f'plot: {Path(args.plot).resolve()}')
     print(f'chain: line -> twist p50 {p50:.2f} ms, p99 {p99:.2f} ms ({int(ok.sum())} twists for {len(rows)} lines); '
           f'arm moved {100 * travel:.1f} cm, turned {turn:.2f} rad; twist peak {peak_v:.3f} m/s, {peak_w:.3f} rad/s')
-    good = all(c == 0 for c in codes) and relaxed and ok.sum() >= 0.99 * len(rows)
+    # every line came back as a twist while the device was held, none after its release
+    good = all(c == 0 for c in codes) and relaxed and ok.sum() >= 0.99 * held.sum() and followed_after == 0
+    stopped = not np.any(twists[-1, 2:]) if gripper.released_at < t[-1] else True
+    good = good and stopped
     return 0 if good else 1
 
 
-def plot_live(path, t, truth, estimate, command, pose):
+def plot_live(path, t, truth, estimate, command, pose, released_at=math.inf):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -399,6 +417,9 @@ def plot_live(path, t, truth, estimate, command, pose):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend(loc='upper right', fontsize=8)
+    axes[2].axvspan(t[0], min(released_at, t[-1]), color='C2', alpha=0.12, lw=0,
+                    label='enabling device held')
+    axes[2].legend(loc='upper right', fontsize=8)
     for start, phase, *_ in SCRIPT:
         for ax in axes:
             ax.axvline(start, color='0.7', lw=0.8)

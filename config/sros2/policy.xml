@@ -75,6 +75,10 @@
         <profile ns="/gripper" node="compliance_controller">
           <topics subscribe="ALLOW">
             <topic>interaction_wrench</topic>
+            <topic>enabling_device</topic>
+            <topic>protective_stop</topic>
+            <topic>servo_status</topic>
+            <topic>arm_pose</topic>
           </topics>
           <topics publish="ALLOW">
             <topic>twist_cmd</topic>
@@ -117,6 +121,18 @@
             <service>~/set_parameters</service>
             <service>~/set_parameters_atomically</service>
           </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <!-- The hand-guiding device by the gripper: its enabling switch and its stop. The only
+         publisher of either (a second one is a fault of the controller's). -->
+    <enclave path="/phri_gripper/hand_guiding_device">
+      <profiles>
+        <profile ns="/gripper" node="hand_guiding_device">
+          <topics publish="ALLOW">
+            <topic>enabling_device</topic>
+            <topic>protective_stop</topic>
+          </topics>
         </profile>
       </profiles>
     </enclave>

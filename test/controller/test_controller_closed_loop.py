@@ -18,6 +18,7 @@ from compliance_controller.node import twist_vector
 from compliance_controller.safety import Supervisor
 from msg_conventions import names
 from msg_conventions.ros import contract_qos, ns_to_stamp, stamp_to_ns, wrench_msg
+from phri_live.emulators import EnablingDevice
 from test.support.closed_loop import ArmPersonLoop, PersonAxis, run_supervised, settling_time, tracking_error_bound
 from test.support.rosutil import NodeProcess, TestNode
 
@@ -128,6 +129,7 @@ def test_loop_through_the_node_over_topics_settles_within_the_derived_time_and_b
         assert proc.wait_for_output('compliance controller ready'), proc.text()
         with TestNode('arm_and_person') as tn:
             sim = ArmAndPerson(tn)
+            EnablingDevice(tn.node).press()  # the person holds the enabling device throughout
             client = tn.node.create_client(SetBool, 'compliance_controller/enable')
             assert client.wait_for_service(timeout_sec=15.0)
             assert tn.wait_matched(sim.publisher, sim.twist_subscription)

@@ -22,6 +22,7 @@ def running_supervisor():
     def wrench(force, torque):
         clock['mono'] += DT
         clock['ns'] += int(DT * 1e9)
+        sv.on_enabling_device(True, b'device', clock['mono'])     # held throughout
         return sv.on_wrench(tuple(force), tuple(torque), FRAME, clock['ns'], b'estimator', clock['ns'], clock['mono'])
     for _ in range(50):
         wrench((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))

@@ -18,6 +18,7 @@ from compliance_controller.node import twist_vector
 from compliance_controller.safety import ENABLE_MIN_ACCEPTED, SafetyLimits
 from msg_conventions import names
 from msg_conventions.ros import contract_qos, ns_to_stamp, stamp_to_ns
+from phri_live.emulators import EnablingDevice
 from test.support.rosutil import NodeProcess, TestNode
 
 NODE = 'compliance_controller'
@@ -37,8 +38,8 @@ def wrench(stamp_ns, frame=names.DEFAULT_FRAME, fx=0.0, fy=0.0, fz=0.0, tx=0.0, 
 
 
 class Probe:
-    """Publishes wrenches (stamped by the wall clock, as a driver does), records twists and
-    diagnostics, calls ~/enable and set_parameters."""
+    """Publishes wrenches (stamped by the wall clock, as a driver does), holds the enabling
+    device, records twists and diagnostics, calls ~/enable and set_parameters."""
 
     def __init__(self, test_node: TestNode, proc=None):
         self.tn, self.proc = test_node, proc
@@ -53,7 +54,8 @@ class Probe:
         node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self.diagnostics.append, 10)
         self.enable_client = node.create_client(SetBool, f'{NODE}/enable')
         self.param_client = node.create_client(SetParameters, f'{NODE}/set_parameters')
-        assert test_node.wait_matched(self.publisher, self.twist_subscription)
+        self.device = EnablingDevice(node)
+        assert test_node.wait_matched(self.publisher, self.twist_subscription, self.device.publisher)
 
     def _on_twist(self, msg):
         with self.lock:
@@ -105,7 +107,9 @@ class Probe:
         return [by_stamp[s] for s in stamps]
 
     def arm(self):
-        """Stream rest until ~/enable true is accepted (it needs a clean, quiet input)."""
+        """Hold the enabling device, stream rest until ~/enable true is accepted (it needs a
+        clean, quiet input)."""
+        self.device.press()
         for _ in range(100):
             self.stream(ENABLE_MIN_ACCEPTED)
             response = self.enable(True)

@@ -34,6 +34,7 @@ from compliance_controller.safety import (
     TWIST_PUBLISHERS,
     WRENCH_PUBLISHERS,
     WRONG_FRAME,
+    HandGuiding,
     Ramp,
     RingingMonitor,
     SafetyLimits,
@@ -45,21 +46,25 @@ DT = 0.01
 EPOCH_NS = 1_765_000_000 * 10**9
 FRAME = 'gripper_link'
 LIMITS = SafetyLimits()
+NO_DEVICE = HandGuiding(require_enabling_device=False)
 
 
 class Bench:
     """A supervisor fed at 100 Hz; the ROS clock and the monotonic clock advance together
     unless a test steps one of them."""
 
-    def __init__(self, params=None, sim_time=False, limits=LIMITS):
-        self.sv = Supervisor(ComplianceLaw(params or ComplianceParams()), limits, FRAME, sim_time)
+    def __init__(self, params=None, sim_time=False, limits=LIMITS, guiding=None):
+        self.sv = Supervisor(ComplianceLaw(params or ComplianceParams()), limits, FRAME, sim_time, guiding)
         self.mono = 100.0
         self.ros_ns = EPOCH_NS
         self.stamp_ns = EPOCH_NS
+        self.device = True          # the enabling device, held: a message with every wrench and tick
 
     def advance(self, seconds):
         self.mono += seconds
         self.ros_ns += int(round(seconds * 1e9))
+        if self.device:
+            self.sv.on_enabling_device(True, b'device', self.mono)
 
     def wrench(self, fx=0.0, fz=0.0, tz=0.0, *, fy=0.0, tx=0.0, frame=FRAME, stamp_ns=None,
                publisher=b'estimator', advance=True):
@@ -482,7 +487,7 @@ def test_enable_refusals_name_the_axis_and_its_reading():
 def test_enable_needs_input_no_older_than_max_input_age():
     # Binary-exact times: a wrench exactly max_input_age ago is still input; a moment later not.
     limits = SafetyLimits(max_input_age=0.125)
-    sv = Supervisor(ComplianceLaw(), limits, FRAME)
+    sv = Supervisor(ComplianceLaw(), limits, FRAME, guiding=NO_DEVICE)    # the input is the point
     mono, ros = 64.0, EPOCH_NS
     for k in range(ENABLE_MIN_ACCEPTED):
         sv.on_wrench((0, 0, 0), (0, 0, 0), FRAME, ros + k, b'estimator', ros + k, mono)

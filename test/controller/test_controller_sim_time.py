@@ -17,6 +17,7 @@ def test_sim_time_judges_stamps_by_the_ros_clock_and_times_by_receipt():
         with TestNode('sim_probe') as tn:
             clock = tn.node.create_publisher(Clock, '/clock', 10)
             probe = Probe(tn, proc)
+            probe.device.press()                                   # held in real time throughout
             assert tn.wait_matched(clock)
             sim_ns = 1_000 * 10**9                                 # a bag's time, far from now
 

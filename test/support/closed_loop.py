@@ -169,11 +169,13 @@ def run_supervised(supervisor, loop: ArmPersonLoop, duration: float, delay: floa
     a wrench sample every `period`, the supervisor's tick every `tick`, and the arm acting on
     each twist `delay` after it was sent (the transport delay; a multiple of `tick`), holding
     it until the next. The supervisor is armed first, as a person would: five samples at
-    rest, then ~/enable. Exact and repeatable: both clocks are the simulation's."""
+    rest, then ~/enable, the enabling device held throughout. Exact and repeatable: both
+    clocks are the simulation's."""
     from compliance_controller.safety import ENABLE_MIN_ACCEPTED, RUNNING
     mono = 0.0
     for _ in range(ENABLE_MIN_ACCEPTED):
         mono += period
+        supervisor.on_enabling_device(True, b'device', mono)
         supervisor.on_wrench((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), supervisor.wrench_frame,
                              EPOCH_NS + int(round(mono * 1e9)), b'person', EPOCH_NS + int(round(mono * 1e9)),
                              mono)
@@ -198,6 +200,7 @@ def run_supervised(supervisor, loop: ArmPersonLoop, duration: float, delay: floa
             rows.append((mono - start, *wrench, *loop.errors(), *acting))
             states.append(supervisor.state)
             scales.append(supervisor.law.gain_scale)
+        supervisor.on_enabling_device(True, b'device', mono)
         ticked = supervisor.on_tick(ros_ns, mono)
         command = ticked if ticked is not None else command
         if command is not None:

@@ -45,7 +45,8 @@ TESTS_FOR_MODULE = {
         *(f'test/driver/test_sim_slip.py::test_{name}' for name in (
             'a_pull_free_slides', 'a_pull_beyond_the_grasp', 'a_lost_grasp', 'grip_torque'))],
     'compliance_controller': ['test/controller/test_controller_law.py', 'test/controller/test_controller_deadband.py',
-                              'test/controller/test_controller_safety.py'],
+                              'test/controller/test_controller_safety.py', 'test/controller/test_hand_guiding.py'],
+    'compliance_controller.arm': ['test/controller/test_hand_guiding.py'],
     'grip_controller.regulator': ['test/controller/test_grip_regulator.py'],
     'phri_tools.metrics': ['test/tools/test_metrics.py'],
 }

@@ -34,6 +34,7 @@ from gripper_driver.sim import GraspSimulator, Realism
 from gripper_model.description import load_description
 from msg_conventions import names
 from msg_conventions.ros import contract_qos, ns_to_stamp, stamp_to_ns
+from phri_live.emulators import EnablingDevice
 from test.support.closed_loop import PersonAxis, settling_time, tracking_error_bound
 from test.support.rosutil import NodeProcess, TestNode
 
@@ -129,6 +130,7 @@ def test_the_arm_follows_the_person_through_the_estimator():
             lambda m: twists.__setitem__(stamp_to_ns(m.header.stamp), twist_vector(m)), contract_qos())
         publisher = tn.node.create_publisher(JointState, names.JOINT_STATES, contract_qos())
         assert tn.wait_matched(publisher, twist_subscription)
+        EnablingDevice(tn.node).press()     # the person holds the enabling device throughout
         enable = tn.node.create_client(SetBool, 'compliance_controller/enable')
         assert enable.wait_for_service(timeout_sec=15.0)
         assert tn.wait_matched(publisher, twist_subscription)

@@ -99,7 +99,8 @@ class LaunchFile:
 def test_the_launch_file_names_only_what_the_install_has(installed):
     share = installed / 'share' / 'phri_gripper'
     launch = LaunchFile(share / 'launch' / 'phri_gripper.launch.py')
-    assert {'gripper', 'backend', 'port', 'protocol', 'namespace', 'twist_topic'} <= set(launch.arguments)
+    assert {'gripper', 'backend', 'port', 'protocol', 'namespace', 'twist_topic', 'enabling_device_topic',
+            'protective_stop_topic', 'servo_status_topic', 'arm_pose_topic'} <= set(launch.arguments)
     assert launch.used_arguments == set(launch.arguments), 'an argument declared and unused, or used undeclared'
     ours = [n for n in launch.nodes if n[0] == 'phri_gripper']
     assert {n[1] for n in ours} == {'gripper_driver', 'force_estimator', 'compliance_controller'}
@@ -109,8 +110,9 @@ def test_the_launch_file_names_only_what_the_install_has(installed):
         declared = yaml.safe_load((share / 'config' / f'{executable}.yaml').read_text())
         declared = declared[executable]['ros__parameters']      # = what the node declares
         assert params <= set(declared), (executable, params - set(declared))
-        for remapped_from in remaps:
-            assert remapped_from == 'twist_cmd' and executable == 'compliance_controller'
+        # the controller's output and its hand-guiding inputs, each remapped by an argument
+        controller_topics = {'twist_cmd', 'enabling_device', 'protective_stop', 'servo_status', 'arm_pose'}
+        assert set(remaps) == (controller_topics if executable == 'compliance_controller' else set())
     # robot_state_publisher gets the gripper's xacro, which exists for every shipped gripper
     (rsp,) = [n for n in launch.nodes if n[0] != 'phri_gripper']
     assert rsp[:2] == ('robot_state_publisher', 'robot_state_publisher') and rsp[3] == {'robot_description'}

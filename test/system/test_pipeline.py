@@ -15,7 +15,7 @@ from gripper_model.description import load_description
 from msg_conventions import names
 from msg_conventions.joints import JointLayout
 from msg_conventions.ros import contract_qos, stamp_to_ns
-from phri_live.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
+from phri_live.emulators import EnablingDevice, PtyPort, V8Emulator, v8_degrees_from_bag
 from test.support import rosutil
 from test.support.rosutil import NodeProcess
 
@@ -55,6 +55,7 @@ def test_pipeline_is_the_three_nodes_with_every_topic_and_one_twist_per_sample(t
             # a command needs the open port: samples arriving say it is
             assert probe.wait_until(lambda: len(probe.joint_states) >= 10, 20), pipeline.text()
             assert probe.call_service(SetBool, 'gripper_driver/grip', SetBool.Request(data=True)).success
+            EnablingDevice(probe.node).press()   # the pipeline's controller needs it held to arm
 
             def succeeds(srv_type, name, request):
                 return probe.wait_until(lambda: probe.call_service(srv_type, name, request).success, 30, period=0.1)

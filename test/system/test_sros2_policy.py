@@ -91,7 +91,16 @@ def test_the_operator_may_call_only_services_that_exist():
     served = set().union(*(policy[node]['reply'] for node in NODES))
     assert policy['operator']['request'] and policy['operator']['request'] <= served
     assert not policy['operator']['publish'] & {'/gripper/interaction_wrench', '/gripper/twist_cmd',
-                                                '/gripper/contact_forces', '/gripper/grip_cmd'}
+                                                '/gripper/contact_forces', '/gripper/grip_cmd',
+                                                '/gripper/enabling_device', '/gripper/protective_stop'}
+
+
+def test_only_the_hand_guiding_device_may_publish_the_enabling_device_and_the_stop():
+    guarded = {'/gripper/enabling_device', '/gripper/protective_stop'}
+    publishers = {node for node, rules in policy_of().items() if rules['publish'] & guarded}
+    assert publishers == {'hand_guiding_device'}
+    assert policy_of()['hand_guiding_device']['publish'] == guarded
+    assert guarded <= policy_of()['compliance_controller']['subscribe']
 
 
 def test_the_policy_is_installed():
