@@ -17,6 +17,9 @@ against the person's target, Servo's status codes seen, and the latency from eac
 the twist it gave, received here; its last line starts with `chain:` and gives the arm's
 travel. The plot shows true and estimated force and torque, the twist commands, and the
 arm's path against the target; a few frames of the arm are rendered offscreen (MuJoCo, EGL).
+A simulated enabling device (`EnablingDevice`) is pressed before the enable and released
+when the person lets go: the arm then ramps to a stop and no law command follows; the plot
+shades the time it was held.
 """
 import os
 import signal
@@ -36,6 +39,8 @@ from arm_sim.person import TASK_LENGTH, TASKS  # noqa: E402  (after MUJOCO_GL)
 from msg_conventions import names  # noqa: E402
 from msg_conventions.share import share_path  # noqa: E402
 from msg_conventions.stamps import stamp_to_ns  # noqa: E402
+
+from .emulators import EnablingDevice  # noqa: E402
 
 GRIPPER = 'taislab_4f_compliant'
 MODEL = f'{GRIPPER}_hybrid.npz'
@@ -106,6 +111,7 @@ class Operator:
             make(Int8, names.SERVO_STATUS, self.on_status, qos)]
         self.arm_diagnostics: dict[str, str] = {}
         make(DiagnosticArray, names.DIAGNOSTICS, self.on_diagnostics, 10)
+        self.device = EnablingDevice(self.node)      # the person's, by the gripper
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._spinner = threading.Thread(target=self._spin, daemon=True)
@@ -200,7 +206,7 @@ def run_live(args) -> int:
           flush=True)
     procs = [subprocess.Popen(cmd) for cmd in _node_commands(args.pipeline)]
     operator = Operator()
-    interrupted, failure, begun = False, '', None
+    interrupted, failure, begun, released = False, '', None, None
     try:
         if not operator.wait_for_chain(60):
             raise RuntimeError('the chain did not come up within 60 s')
@@ -210,6 +216,8 @@ def run_live(args) -> int:
         grip = operator.call(SetBool, 'gripper_driver/grip', SetBool.Request(data=True))
         time.sleep(0.5)
         tare = operator.call_until(Trigger, 'force_estimator/tare', Trigger.Request(), 10)
+        operator.device.press()
+        time.sleep(0.1)          # the device's true reaches the controller before the enable
         enable = operator.call_until(SetBool, 'compliance_controller/enable', SetBool.Request(data=True), 10)
         print(f'~/grip true: {grip.message}; ~/tare: {tare.message}; ~/enable true: {enable.message}',
               flush=True)
@@ -218,7 +226,10 @@ def run_live(args) -> int:
         print(f'arm_sim/start_task: {task.message}', flush=True)
         started = time.monotonic()
         while time.monotonic() - started < args.seconds:
-            time.sleep(0.1)
+            if operator.device.held and time.monotonic() - started >= TASKS[TASK][-1][0]:
+                operator.device.release()    # the person lets go of the forearm and the device
+                released = time.time_ns()
+            time.sleep(0.01)
         ended = time.time_ns()
         time.sleep(0.5)          # the last samples' twists arrive
     except KeyboardInterrupt:
@@ -235,7 +246,7 @@ def run_live(args) -> int:
     if interrupted:
         print('interrupted')
         return 0
-    return _report(args, operator, codes, begun, ended)
+    return _report(args, operator, codes, begun, ended, released)
 
 
 def _in_frame(rows: np.ndarray, origin: np.ndarray) -> np.ndarray:
@@ -250,7 +261,7 @@ def _in_frame(rows: np.ndarray, origin: np.ndarray) -> np.ndarray:
     return np.column_stack([x, yaw])
 
 
-def _report(args, operator, codes, begun, ended) -> int:
+def _report(args, operator, codes, begun, ended, released) -> int:
     from phri_tools.metrics import format_table, wrench_metrics
 
     def during(rows, width):
@@ -307,15 +318,20 @@ def _report(args, operator, codes, begun, ended) -> int:
     peak_v, peak_w = np.nanmax(np.abs(command[:, 0])), np.nanmax(np.abs(command[:, 1]))
     print(f'twist commands: peak |vx| {peak_v:.3f} m/s, peak |wz| {peak_w:.3f} rad/s')
     p50, p99 = np.percentile(latency, [50, 99])
+    held_until = (released - begun) * 1e-9 if released else t[-1]
+    after = twists[matched][twists[matched, 1] > released + 0.2e9] if released else twists[:0]
+    law_after = int(np.count_nonzero(np.abs(after[:, 2:]).sum(axis=1) > 0))
+    print(f'enabling device: held from the enable, released at {held_until:.2f} s (the let-go); '
+          f'non-zero twists more than 0.2 s after the release: {law_after}')
     print(f'latency, sample taken -> twist received: p50 {p50:.2f} ms, p99 {p99:.2f} ms, max {latency.max():.2f} ms')
-    plot_live(args.plot, t, truth[:, 1:], estimate, command, (arm_t, arm), (target_t, target))
+    plot_live(args.plot, t, truth[:, 1:], estimate, command, (arm_t, arm), (target_t, target), held_until)
     print(f'plot: {Path(args.plot).resolve()}')
     frames = Path(args.plot).with_name(Path(args.plot).stem + '_arm.png')
     print(render_frames(frames, np.array(sorted(operator.joints), dtype=float), begun))
     print(f'chain: sample -> twist p50 {p50:.2f} ms, p99 {p99:.2f} ms ({int(matched.sum())} twists for '
           f'{len(truth)} samples); arm travelled {100 * path:.1f} cm, furthest {100 * furthest:.1f} cm, '
           f'turned {turn:.2f} rad; twist peak {peak_v:.3f} m/s, {peak_w:.3f} rad/s')
-    good = all(c == 0 for c in codes) and matched.sum() >= 0.99 * len(truth)
+    good = all(c == 0 for c in codes) and matched.sum() >= 0.99 * len(truth[t < held_until]) and law_after == 0
     return 0 if good else 1
 
 
@@ -353,7 +369,7 @@ def render_frames(path: Path, joints: np.ndarray, begun: int) -> str:
             f'MuJoCo offscreen, MUJOCO_GL={os.environ["MUJOCO_GL"]})')
 
 
-def plot_live(path, t, truth, estimate, command, arm, target):
+def plot_live(path, t, truth, estimate, command, arm, target, held_until):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -375,6 +391,8 @@ def plot_live(path, t, truth, estimate, command, arm, target):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend(loc='upper right', fontsize=8)
+    axes[2].axvspan(0.0, held_until, color='C2', alpha=0.12, label='enabling device held')
+    axes[2].legend(loc='upper right', fontsize=8)
     shown = set()
     for start, phase, *_ in TASKS[TASK]:
         for ax in axes:
