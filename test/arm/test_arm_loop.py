@@ -37,7 +37,8 @@ def test_a_joint_at_its_bound_halts_the_arm_while_the_person_still_twists():
     start[6] = 2.75               # a twist about the grasp's +Z (the flange's) turns joint 7 up, to 2.8973
     loop = PandaPersonLoop(HOLD, TWIST, start=start)
     statuses = []
-    run = run_supervised(supervisor(), _Recording(loop, statuses), 4.0, delay=0.02)
+    run = run_supervised(supervisor(), loop, 4.0, delay=0.02,
+                         after_step=lambda loop, ros_ns, mono: statuses.append(loop.status))
     assert JOINT_BOUND in statuses and statuses[-1] == JOINT_BOUND
     assert loop.arm.data.qpos[6] <= Q_MAX[6] - loop.arm.servo.params.joint_limit_margin + 0.01
     # the arm stands while commanded: the person still twists beyond the deadband
@@ -49,26 +50,9 @@ def test_a_blocked_arm_does_not_follow_the_commands():
     loop = PandaPersonLoop(LATERAL, NO_TWIST)
     loop.at(0.3, lambda arm: arm.block(True))
     positions = []
-    run = run_supervised(supervisor(), _Recording(loop, [], positions), 2.0, delay=0.02)
+    run = run_supervised(supervisor(), loop, 2.0, delay=0.02,
+                         after_step=lambda loop, ros_ns, mono: positions.append(loop.pose().position))
     held = np.array(positions[70:])               # from 0.35 s on
     assert np.abs(held - held[0]).max() < 1e-9
     assert np.abs(run.twists[70:, 0]).min() > 0   # while the controller commands it to move
 
-
-class _Recording:
-    """The loop, recording Servo's status and gripper_link's position at every step."""
-
-    def __init__(self, loop, statuses, positions=None):
-        self.loop, self.statuses, self.positions = loop, statuses, positions
-
-    def step(self, twist, dt):
-        self.loop.step(twist, dt)
-        self.statuses.append(self.loop.status)
-        if self.positions is not None:
-            self.positions.append(self.loop.pose().position)
-
-    def wrench(self):
-        return self.loop.wrench()
-
-    def errors(self):
-        return self.loop.errors()

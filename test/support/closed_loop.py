@@ -164,13 +164,15 @@ class LoopRun:
 
 
 def run_supervised(supervisor, loop: ArmPersonLoop, duration: float, delay: float,
-                   period: float = 0.01, tick: float = 0.005) -> LoopRun:
+                   period: float = 0.01, tick: float = 0.005, after_step=None) -> LoopRun:
     """The supervisor (and its law) in the loop with the arm and person, in simulated time:
     a wrench sample every `period`, the supervisor's tick every `tick`, and the arm acting on
     each twist `delay` after it was sent (the transport delay; a multiple of `tick`), holding
     it until the next. The supervisor is armed first, as a person would: five samples at
     rest, then ~/enable, the enabling device held throughout. Exact and repeatable: both
-    clocks are the simulation's."""
+    clocks are the simulation's. `after_step(loop, ros_ns, mono)`, if given, runs after every
+    step of the arm: what the arm reports back (test.support.arm_loop: its pose, Servo's
+    status) goes to the supervisor there."""
     from compliance_controller.safety import ENABLE_MIN_ACCEPTED, RUNNING
     mono = 0.0
     for _ in range(ENABLE_MIN_ACCEPTED):
@@ -192,6 +194,8 @@ def run_supervised(supervisor, loop: ArmPersonLoop, duration: float, delay: floa
         ros_ns = EPOCH_NS + int(round(mono * 1e9))
         acting = queue.pop(0)
         loop.step(acting, tick)
+        if after_step is not None:
+            after_step(loop, ros_ns, mono)
         command = None
         if k % per_sample == 0:
             wrench = loop.wrench()
