@@ -1,13 +1,15 @@
 """The compliance controller's core in the loop with the simulated Panda and the person
 (test.support.arm_loop, lock-step): the arm follows the person, and the arm's own faults (a
 joint at its bound, a blocked arm) show as what a real arm shows: Servo's status and a pose
-that no longer follows the commands."""
+that no longer follows the commands. With the supervisor listening to the arm (its pose and
+Servo's status, as arm_pose and servo_status bring them), the Panda's own lag is no fault
+over a guidance, a blocked Panda is found and stopped, and a Servo halt stops and latches."""
 import numpy as np
 
 from arm_sim.model import Q_MAX, READY
 from arm_sim.servo import JOINT_BOUND, NO_WARNING
 from compliance_controller.law import ComplianceLaw, ComplianceParams
-from compliance_controller.safety import SafetyLimits, Supervisor
+from compliance_controller.safety import ARM_NOT_FOLLOWING, LATCHED, RUNNING, SERVO_HALT, SafetyLimits, Supervisor
 from test.support.arm_loop import PandaPersonLoop
 from test.support.closed_loop import PersonAxis, run_supervised
 
@@ -56,3 +58,45 @@ def test_a_blocked_arm_does_not_follow_the_commands():
     assert np.abs(held - held[0]).max() < 1e-9
     assert np.abs(run.twists[70:, 0]).min() > 0   # while the controller commands it to move
 
+
+
+# -- the supervisor listening to the arm (docs/safety.md), on the physics arm ----------------
+def listening(sup):
+    """after_step: the arm's pose (arm_pose) and Servo's status (servo_status) to the supervisor;
+    the stop either gives, if any."""
+    def after_step(loop, ros_ns, mono):
+        pose = loop.pose()
+        found = sup.on_arm_pose(pose.position, pose.quaternion(), 'panda_link0', mono)
+        halted = sup.on_servo_status(loop.status, mono)
+        return halted if halted is not None else found
+    return after_step
+
+
+def test_the_panda_following_a_guidance_is_no_arm_fault():
+    # its own lag (bench.arm_sim: about 10 ms behind its command) is within the tolerance
+    sup = supervisor()
+    loop = PandaPersonLoop(PersonAxis(300.0, 10.0, 0.06), PersonAxis(3.0, 0.2, 0.3))
+    run = run_supervised(sup, loop, 6.0, delay=0.02, after_step=listening(sup))
+    assert sup.faults.total() == 0 and set(run.states) == {RUNNING}, sup.events[-3:]
+    assert loop.displacement()[0] > 0.03 and loop.displacement()[1] > 0.05     # it moved with the person
+
+
+def test_a_blocked_panda_is_found_not_following_and_stopped():
+    sup = supervisor()
+    loop = PandaPersonLoop(LATERAL, NO_TWIST)
+    loop.at(0.5, lambda arm: arm.block(True))
+    run = run_supervised(sup, loop, 2.0, delay=0.02, after_step=listening(sup))
+    assert sup.faults[ARM_NOT_FOLLOWING] == 1 and run.states[-1] == LATCHED, sup.events[-3:]
+    assert np.all(run.twists[-20:] == 0.0)
+
+
+def test_a_servo_halt_at_a_joint_bound_stops_and_latches_the_supervisor():
+    start = np.array(READY)
+    start[6] = 2.75
+    sup = supervisor()
+    loop = PandaPersonLoop(HOLD, TWIST, start=start)
+    run = run_supervised(sup, loop, 3.0, delay=0.02, after_step=listening(sup))
+    assert sup.stop_reason == SERVO_HALT and run.states[-1] == LATCHED
+    assert loop.arm.data.qpos[6] <= Q_MAX[6] - loop.arm.servo.params.joint_limit_margin + 0.01
+    assert any(cause == SERVO_HALT and 'joint bound' in detail for cause, detail in sup.events)
+    assert np.all(run.twists[-20:] == 0.0)

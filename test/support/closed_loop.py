@@ -170,9 +170,10 @@ def run_supervised(supervisor, loop: ArmPersonLoop, duration: float, delay: floa
     each twist `delay` after it was sent (the transport delay; a multiple of `tick`), holding
     it until the next. The supervisor is armed first, as a person would: five samples at
     rest, then ~/enable, the enabling device held throughout. Exact and repeatable: both
-    clocks are the simulation's. `after_step(loop, ros_ns, mono)`, if given, runs after every
-    step of the arm: what the arm reports back (test.support.arm_loop: its pose, Servo's
-    status) goes to the supervisor there."""
+    clocks are the simulation's. `after_step(loop, ros_ns, mono)`, if given, runs with every
+    arming sample and after every step of the arm: what the arm reports back
+    (test.support.arm_loop: its pose, Servo's status) goes to the supervisor there, and the
+    command it returns (a stop), if any, goes to the arm as the supervisor's others do."""
     from compliance_controller.safety import ENABLE_MIN_ACCEPTED, RUNNING
     mono = 0.0
     for _ in range(ENABLE_MIN_ACCEPTED):
@@ -181,6 +182,8 @@ def run_supervised(supervisor, loop: ArmPersonLoop, duration: float, delay: floa
         supervisor.on_wrench((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), supervisor.wrench_frame,
                              EPOCH_NS + int(round(mono * 1e9)), b'person', EPOCH_NS + int(round(mono * 1e9)),
                              mono)
+        if after_step is not None:          # the arm, at rest, reports from the start
+            after_step(loop, EPOCH_NS + int(round(mono * 1e9)), mono)
     ok, message, _ = supervisor.set_enabled(True, mono)
     assert ok and supervisor.state == RUNNING, message
     start = mono
@@ -194,13 +197,12 @@ def run_supervised(supervisor, loop: ArmPersonLoop, duration: float, delay: floa
         ros_ns = EPOCH_NS + int(round(mono * 1e9))
         acting = queue.pop(0)
         loop.step(acting, tick)
-        if after_step is not None:
-            after_step(loop, ros_ns, mono)
-        command = None
+        command = after_step(loop, ros_ns, mono) if after_step is not None else None
         if k % per_sample == 0:
             wrench = loop.wrench()
-            command = supervisor.on_wrench((wrench[0], 0.0, wrench[1]), (0.0, 0.0, wrench[2]),
+            sampled = supervisor.on_wrench((wrench[0], 0.0, wrench[1]), (0.0, 0.0, wrench[2]),
                                            supervisor.wrench_frame, ros_ns, b'person', ros_ns, mono)
+            command = sampled if sampled is not None else command
             rows.append((mono - start, *wrench, *loop.errors(), *acting))
             states.append(supervisor.state)
             scales.append(supervisor.law.gain_scale)
