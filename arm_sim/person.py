@@ -9,6 +9,15 @@ reaction delay). The target is the task's, in the gripper frame of where the tas
 an offset (x, z) along the gripper's X and Z and a turn about its Z. "let go": the person's
 arm relaxes, no wrench at all. `wrench_in_gripper` gives it in gripper_link: what the grasp
 feels ([Fx, Fz, Tz] are what the gripper observes).
+
+With a grasp of finite stiffness in series (`grasp_stiffness` k_g, `grasp_rot_stiffness`;
+docs/stability.md puts the fingers' and the tissue's there), the person's spring and damper
+hold the (massless) forearm, which the grasp's spring ties to the gripper:
+
+    b dp_f/dt = k (p_target - p_f) + k_g (p - p_f),    F = k_g (p_f - p)
+
+stepped exactly for the grasp held over each step (the same about the axes, with rotation
+vectors). No reaction delay then (that combination is not modelled).
 """
 import math
 from collections import deque
@@ -37,6 +46,29 @@ class PersonParams:
     rot_stiffness: float = 1.0      # N·m/rad
     rot_damping: float = 0.2        # N·m·s/rad
     delay: float = 0.0              # s: the reaction delay
+    grasp_stiffness: float = math.inf        # N/m: the grasp in series with the person (inf: rigid)
+    grasp_rot_stiffness: float = math.inf    # N·m/rad
+
+    def __post_init__(self):
+        if self.delay > 0 and not (math.isinf(self.grasp_stiffness) and math.isinf(self.grasp_rot_stiffness)):
+            raise ValueError('a reaction delay with a grasp in series is not modelled')
+
+
+def rot_vec(v) -> np.ndarray:
+    """The rotation matrix of a rotation vector (Rodrigues)."""
+    v = np.asarray(v, dtype=float)
+    angle = float(np.linalg.norm(v))
+    if angle < 1e-12:
+        return np.eye(3)
+    x, y, z = v / angle
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
+def _relax(stiffness: float, grasp: float, damping: float, dt: float) -> float:
+    """The fraction of the way to its rest the forearm goes in dt (first order, time constant
+    b / (k + k_g); at once without damping)."""
+    return 1.0 if damping <= 0.0 else 1.0 - math.exp(-(stiffness + grasp) * dt / damping)
 
 
 def rot_z(angle: float) -> np.ndarray:
@@ -65,6 +97,7 @@ class Person:
         self.target = None            # [position, rotation] in the base frame
         self._ramp = False             # the target moves now (a ramp toward the next row)
         self._seen = deque()          # (t, position, rotation, linear, angular), oldest first
+        self._forearm = None          # (t, position, rotation) of the forearm, with a grasp in series
 
     def start(self, t: float, position, rotation, task: str | None = None):
         if task is not None:
@@ -73,6 +106,13 @@ class Person:
         self.origin = (np.array(position, dtype=float), np.array(rotation, dtype=float))
         self.target = None
         self._ramp = False
+        self._forearm = (self.t0, *self.origin)
+
+    def pull_to(self, x: float, z: float, yaw: float):
+        """From now on the target is this offset from the origin (along its gripper X and Z,
+        about its Z), held."""
+        self._set_task(((0.0, 'pull', float(x), float(z), float(yaw), False),))
+        self.target = None
 
     def _set_task(self, task):
         """A task's name in TASKS, or its rows (the same form)."""
@@ -121,8 +161,34 @@ class Person:
         target_p, target_r = self.target
         if self.phase == LET_GO:
             return np.zeros(6)
-        force = p.stiffness * (target_p - position) - p.damping * np.asarray(linear)
-        torque = p.rot_stiffness * rotation_log(target_r @ rotation.T) - p.rot_damping * np.asarray(angular)
+        if math.isinf(p.grasp_stiffness) and math.isinf(p.grasp_rot_stiffness):
+            force = p.stiffness * (target_p - position) - p.damping * np.asarray(linear)
+            torque = p.rot_stiffness * rotation_log(target_r @ rotation.T) - p.rot_damping * np.asarray(angular)
+            return np.concatenate([force, torque])
+        return self._through_grasp(t, position, rotation, linear, angular, target_p, target_r)
+
+    def _through_grasp(self, t, position, rotation, linear, angular, target_p, target_r) -> np.ndarray:
+        """The grasp's spring on the gripper, the forearm stepped to t (module docstring); an
+        axis whose grasp is rigid moves the forearm with the gripper."""
+        p = self.params
+        t_before, forearm_p, forearm_r = self._forearm
+        dt = max(0.0, t - t_before)
+        if math.isinf(p.grasp_stiffness):
+            forearm_p, force = position, p.stiffness * (target_p - position) - p.damping * np.asarray(linear)
+        else:
+            k, kg = p.stiffness, p.grasp_stiffness
+            rest = (k * target_p + kg * position) / (k + kg)
+            forearm_p = forearm_p + (rest - forearm_p) * _relax(k, kg, p.damping, dt)
+            force = kg * (forearm_p - position)
+        if math.isinf(p.grasp_rot_stiffness):
+            forearm_r = rotation
+            torque = p.rot_stiffness * rotation_log(target_r @ rotation.T) - p.rot_damping * np.asarray(angular)
+        else:
+            k, kg = p.rot_stiffness, p.grasp_rot_stiffness
+            toward = (k * rotation_log(target_r @ forearm_r.T) + kg * rotation_log(rotation @ forearm_r.T)) / (k + kg)
+            forearm_r = rot_vec(toward * _relax(k, kg, p.rot_damping, dt)) @ forearm_r
+            torque = kg * rotation_log(forearm_r @ rotation.T)
+        self._forearm = (t, forearm_p, forearm_r)
         return np.concatenate([force, torque])
 
 

@@ -4,7 +4,10 @@ joint at its bound, a blocked arm) show as what a real arm shows: Servo's status
 that no longer follows the commands. With the supervisor listening to the arm (its pose and
 Servo's status, as arm_pose and servo_status bring them), the Panda's own lag is no fault
 over a guidance, a blocked Panda is found and stopped, and a Servo halt stops and latches."""
+from types import SimpleNamespace
+
 import numpy as np
+import pytest
 
 from arm_sim.model import Q_MAX, READY
 from arm_sim.servo import JOINT_BOUND, NO_WARNING
@@ -100,3 +103,19 @@ def test_a_servo_halt_at_a_joint_bound_stops_and_latches_the_supervisor():
     assert loop.arm.data.qpos[6] <= Q_MAX[6] - loop.arm.servo.params.joint_limit_margin + 0.01
     assert any(cause == SERVO_HALT and 'joint bound' in detail for cause, detail in sup.events)
     assert np.all(run.twists[-20:] == 0.0)
+
+
+def test_with_a_grasp_in_series_and_a_moved_target_the_arm_follows_and_settles():
+    # a person at the envelope's corner (5 kN/m) through a 1 kN/m grasp: the gripper feels the
+    # series spring; the person then brings the target back to the start
+    lateral = SimpleNamespace(stiffness=5000.0, damping=0.0, target=0.004, grasp=1000.0)
+    twist = SimpleNamespace(stiffness=312.0, damping=0.0, target=0.002, grasp=20.0)
+    loop = PandaPersonLoop(lateral, twist)
+    series = 5000.0 * 1000.0 / 6000.0
+    loop.step(np.zeros(6), 0.002)                          # one update of the person, the arm still
+    assert loop.wrench()[0] == pytest.approx(series * 0.004, rel=1e-3)
+    loop.at(3.0, lambda arm: setattr(loop, 'targets', [0.0, 0.0]))
+    run = run_supervised(supervisor(), loop, 6.0, delay=0.02)
+    assert np.abs(run.wrenches[(run.times > 2.5) & (run.times < 3.0), 0]).max() <= PARAMS.deadband[0]
+    assert abs(loop.displacement()[0]) <= PARAMS.deadband[0] / series       # back at the start
+    assert np.abs(run.wrenches[-50:, 0]).max() <= PARAMS.deadband[0]

@@ -55,3 +55,34 @@ def test_the_guide_task_follows_its_path_between_keyframes():
     assert phase == 'follow a path'
     assert (position - P) @ R[:, 0] == pytest.approx(0.0, abs=1e-12)
     assert rotation == pytest.approx(R @ rot_z(0.15))
+
+
+def test_a_grasp_in_series_pulls_with_the_series_stiffness_once_the_forearm_has_settled():
+    k, kg, b = 300.0, 1000.0, 20.0
+    person = Person(PersonParams(stiffness=k, damping=b, rot_stiffness=2.0, rot_damping=0.1,
+                                 grasp_stiffness=kg, grasp_rot_stiffness=10.0), 'push')
+    person.start(0.0, P, R)
+    tau = b / (k + kg)                                       # the forearm's first-order settling
+    steps = np.arange(1, 1500) * 0.001                      # 1 ms steps; the push from 0.5 s on
+    forces = np.array([wrench_in_gripper(person.wrench(t, P, R, ZERO, ZERO), R) for t in steps])
+    settled = k * kg / (k + kg) * 0.04
+    assert np.abs(forces[steps < 0.5]).max() < 1e-12
+    pushed = np.flatnonzero(forces[:, 0] > 0)[0]           # the first step of the push
+    n = np.arange(1, 40)                                     # its first steps: 1 - exp(-n dt / tau)
+    assert forces[pushed + n - 1, 0] == pytest.approx(settled * (1 - np.exp(-n * 0.001 / tau)), rel=1e-9)
+    w = forces[-1]
+    assert w[0] == pytest.approx(settled, rel=1e-6) and w[1:5] == pytest.approx(np.zeros(4), abs=1e-9)
+
+
+def test_a_rotational_grasp_in_series_twists_with_the_series_stiffness():
+    person = Person(PersonParams(rot_stiffness=2.0, rot_damping=0.0, grasp_rot_stiffness=6.0), 'twist')
+    person.start(0.0, P, R)
+    w = wrench_in_gripper(person.wrench(1.0, P, R, ZERO, ZERO), R)
+    # no damping: the forearm is at its rest at once (to the small-angle step of the rotation
+    # vectors: 0.3 rad here, the rest is found within 1e-3 of the torque)
+    assert w[5] == pytest.approx(2.0 * 6.0 / 8.0 * 0.3, rel=1e-2)
+
+
+def test_a_reaction_delay_with_a_grasp_in_series_is_refused():
+    with pytest.raises(ValueError, match='not modelled'):
+        PersonParams(delay=0.05, grasp_stiffness=1000.0)

@@ -13,14 +13,18 @@ runs the supervisor and its law against the physics arm:
     errors()          [lateral, yaw] of the target minus the grasp, in the start's frame
 
 The person's target is `lateral.target` along the start's gripper X and `twist_axis.target`
-about its Z, from the first step on; their stiffness and damping are the axes' (translation:
-the lateral's, in every direction; rotation: the twist axis's). For the arm's own faults:
+about its Z, from the first step on (`targets`, settable: a test may move them, as
+ArmPersonLoop's); their stiffness and damping are the axes' (translation: the lateral's, in
+every direction; rotation: the twist axis's; `lateral` and `twist_axis` settable too), with
+the axis's grasp in series where the PersonAxis has one (`grasp`, N/m or N·m/rad). For the arm's own faults:
 `at(t, action)` runs `action(arm)` at time t of the run (`lambda arm: arm.block(True)`: the
 joints held, a blocked arm); `status` is Servo's code (6: a joint at its bound, 2: a
 singularity; a `start` near a bound or `servo` thresholds make one); `pose()` is gripper_link
 in panda_link0, what `arm_pose` carries.
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -38,13 +42,40 @@ class PandaPersonLoop:
     def __init__(self, lateral: PersonAxis, twist_axis: PersonAxis, start=READY,
                  servo: ServoParams = ServoParams(), gripper: str = GRIPPER):
         mount = load_description(gripper).mount
-        person = PersonParams(lateral.stiffness, lateral.damping, twist_axis.stiffness, twist_axis.damping)
-        task = ((0.0, 'pull', lateral.target, 0.0, twist_axis.target, False),)
-        self.lateral, self.twist_axis = lateral, twist_axis
-        self.arm = ArmSim(mount.flange_z, mount.palm_z, start, servo, person, task)
+        self.arm = ArmSim(mount.flange_z, mount.palm_z, start, servo, _person(lateral, twist_axis), 'hold')
         self.start = self.arm.pose()
         self.arm.start_task()
+        self._lateral, self._twist_axis = lateral, twist_axis
+        self.targets = np.array([lateral.target, twist_axis.target])
         self.events: list[tuple[float, object]] = []     # (time [s], action(arm)), by time
+
+    # The person, as ArmPersonLoop has them: a test may move the targets or change the person.
+    @property
+    def targets(self) -> np.ndarray:
+        return self._targets
+
+    @targets.setter
+    def targets(self, value):
+        self._targets = np.array(value, dtype=float)
+        self.arm.person.pull_to(self._targets[0], 0.0, self._targets[1])
+
+    @property
+    def lateral(self) -> PersonAxis:
+        return self._lateral
+
+    @lateral.setter
+    def lateral(self, axis: PersonAxis):
+        self._lateral = axis
+        self.arm.person.params = _person(axis, self._twist_axis)
+
+    @property
+    def twist_axis(self) -> PersonAxis:
+        return self._twist_axis
+
+    @twist_axis.setter
+    def twist_axis(self, axis: PersonAxis):
+        self._twist_axis = axis
+        self.arm.person.params = _person(self._lateral, axis)
 
     def at(self, t: float, action):
         """Do `action(arm)` once the loop's time reaches t [s] (e.g. `lambda arm: arm.block(True)`)."""
@@ -75,4 +106,13 @@ class PandaPersonLoop:
         return np.array([x, yaw])
 
     def errors(self) -> np.ndarray:
-        return np.array([self.lateral.target, self.twist_axis.target]) - self.displacement()
+        return self.targets - self.displacement()
+
+
+def _person(lateral: PersonAxis, twist_axis: PersonAxis) -> PersonParams:
+    """The person of two axes: the lateral's spring and damper in every direction, the twist
+    axis's about every axis; a grasp in series where the axis has one (`grasp`, if the
+    PersonAxis carries it)."""
+    return PersonParams(lateral.stiffness, lateral.damping, twist_axis.stiffness, twist_axis.damping,
+                        grasp_stiffness=getattr(lateral, 'grasp', math.inf),
+                        grasp_rot_stiffness=getattr(twist_axis, 'grasp', math.inf))
