@@ -114,7 +114,7 @@ def test_with_a_grasp_in_series_and_a_moved_target_the_arm_follows_and_settles()
     series = 5000.0 * 1000.0 / 6000.0
     loop.step(np.zeros(6), 0.002)                          # one update of the person, the arm still
     assert loop.wrench()[0] == pytest.approx(series * 0.004, rel=1e-3)
-    loop.at(3.0, lambda arm: setattr(loop, 'targets', [0.0, 0.0]))
+    loop.at(3.0, lambda arm: loop.targets.fill(0.0))           # in place, as a person hook does
     run = run_supervised(supervisor(), loop, 6.0, delay=0.02)
     assert np.abs(run.wrenches[(run.times > 2.5) & (run.times < 3.0), 0]).max() <= PARAMS.deadband[0]
     assert abs(loop.displacement()[0]) <= PARAMS.deadband[0] / series       # back at the start

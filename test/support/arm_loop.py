@@ -57,6 +57,11 @@ class PandaPersonLoop:
     @targets.setter
     def targets(self, value):
         self._targets = np.array(value, dtype=float)
+        self._pull()
+
+    def _pull(self):
+        """The person pulls to `targets` (also after an in-place change: `loop.targets[0] = x`)."""
+        self._pulling = self._targets.copy()
         self.arm.person.pull_to(self._targets[0], 0.0, self._targets[1])
 
     @property
@@ -91,6 +96,8 @@ class PandaPersonLoop:
     def step(self, twist, dt: float):
         while self.events and self.events[0][0] <= self.arm.time + 1e-9:
             self.events.pop(0)[1](self.arm)
+        if not np.array_equal(self._targets, self._pulling):
+            self._pull()
         self.arm.command(np.asarray(twist, dtype=float), 'gripper_link')
         self.arm.advance(dt)
 
