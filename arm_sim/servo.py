@@ -94,6 +94,8 @@ class Servo:
         p = self.params
         u, s, _ = np.linalg.svd(jac)
         cond = s[0] / s[-1] if s[-1] > 0 else np.inf
+        if cond <= p.lower_singularity_threshold:        # below both ways' thresholds: full speed
+            return 1.0, NO_WARNING
         toward = u[:, -1]
         # the singular vector's sign is arbitrary: a small joint step along it (LOOK_AHEAD) tells
         # which way the condition number grows

@@ -79,7 +79,6 @@ class Operator:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
         from sensor_msgs.msg import JointState
-        from std_msgs.msg import Int8
 
         from msg_conventions.ros import contract_qos
         self.context = rclpy.Context()
@@ -91,10 +90,8 @@ class Operator:
         self.twists: list[tuple] = []        # arrival ns, stamp ns, vx, wz
         self.wrenches: list[tuple] = []      # stamp ns, Fx, Fz, Tz
         self.truth: list[tuple] = []         # stamp ns, Fx, Fz, Tz
-        self.poses: list[tuple] = []         # stamp ns, x, y, z, qx, qy, qz, qw (gripper_link in the base)
         self.targets: list[tuple] = []       # the same, of the person's target
         self.joints: list[tuple] = []        # stamp ns, q1..q7
-        self.statuses: dict[int, int] = {}
 
         def wrench_row(sink):
             return lambda m: sink.append((stamp_to_ns(m.header.stamp), m.wrench.force.x, m.wrench.force.z,
@@ -104,11 +101,11 @@ class Operator:
             make(TwistStamped, names.TWIST_CMD, self.on_twist, qos),
             make(WrenchStamped, names.INTERACTION_WRENCH, wrench_row(self.wrenches), qos),
             make(WrenchStamped, names.GROUND_TRUTH_WRENCH, wrench_row(self.truth), qos),
-            make(PoseStamped, names.ARM_POSE, lambda m: self.poses.append(_pose_row(m)), qos),
             make(PoseStamped, names.PERSON_TARGET, lambda m: self.targets.append(_pose_row(m)), qos),
+            # the arm's path from its joints (100 Hz; arm_pose, 200 Hz, is the same forward
+            # kinematics: fewer messages for this process to take while the chain runs)
             make(JointState, names.ARM_JOINT_STATES,
-                 lambda m: self.joints.append((stamp_to_ns(m.header.stamp), *m.position)), qos),
-            make(Int8, names.SERVO_STATUS, self.on_status, qos)]
+                 lambda m: self.joints.append((stamp_to_ns(m.header.stamp), *m.position)), qos)]
         self.arm_diagnostics: dict[str, str] = {}
         make(DiagnosticArray, names.DIAGNOSTICS, self.on_diagnostics, 10)
         self.device = EnablingDevice(self.node)      # the person's, by the gripper
@@ -132,9 +129,6 @@ class Operator:
         for status in msg.status:
             if status.name.endswith('arm_sim: arm'):
                 self.arm_diagnostics = {kv.key: kv.value for kv in status.values}
-
-    def on_status(self, msg):
-        self.statuses[msg.data] = self.statuses.get(msg.data, 0) + 1
 
     def wait_for(self, what, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
@@ -249,6 +243,19 @@ def run_live(args) -> int:
     return _report(args, operator, codes, begun, ended, released)
 
 
+def _poses_from_joints(joints: np.ndarray) -> np.ndarray:
+    """Rows [stamp, q1..q7] -> [stamp, x, y, z, qx, qy, qz, qw] of gripper_link in panda_link0
+    (the model's forward kinematics, what arm_pose carries)."""
+    from arm_sim.model import dh_forward
+    from gripper_model.description import load_description
+    flange_z = load_description(GRIPPER).mount.flange_z
+    rows = []
+    for stamp, *q in joints:
+        pose = dh_forward(q, flange_z)
+        rows.append((stamp, *pose.position, *pose.quaternion()))
+    return np.array(rows, dtype=float).reshape(-1, 8)
+
+
 def _in_frame(rows: np.ndarray, origin: np.ndarray) -> np.ndarray:
     """Poses [stamp, x, y, z, qx, qy, qz, qw] -> (n, 2): x along the origin's gripper X [m] and
     the turn about its Z [rad], from the origin pose."""
@@ -269,7 +276,7 @@ def _report(args, operator, codes, begun, ended, released) -> int:
         return a[(a[:, 0] >= begun) & (a[:, 0] <= ended)]
 
     truth, wrenches = during(operator.truth, 4), during(operator.wrenches, 4)
-    poses, targets = during(operator.poses, 8), during(operator.targets, 8)
+    poses, targets = _poses_from_joints(during(operator.joints, 8)), during(operator.targets, 8)
     twists = np.array(sorted(operator.twists, key=lambda r: r[1]), dtype=float).reshape(-1, 4)
     twists = twists[(twists[:, 1] >= begun) & (twists[:, 1] <= ended)]
     if not len(truth) or not len(poses) or not len(targets):
@@ -313,7 +320,8 @@ def _report(args, operator, codes, begun, ended, released) -> int:
     print(f'arm_sim kept {arm_diag.get("real_time_factor", "?")} of real time (its simulated clock over the '
           f'wall clock; below 1 the person\'s task stretches), {arm_diag.get("cpu_per_sim_second", "?")} s CPU '
           'per simulated second')
-    seen = ', '.join(f'{code}: {n}' for code, n in sorted(operator.statuses.items()))
+    seen = ', '.join(f'{key.removeprefix("periods_status_")}: {n}' for key, n in sorted(arm_diag.items())
+                     if key.startswith('periods_status_'))
     print(f'servo_status codes seen (ticks): {seen}')
     peak_v, peak_w = np.nanmax(np.abs(command[:, 0])), np.nanmax(np.abs(command[:, 1]))
     print(f'twist commands: peak |vx| {peak_v:.3f} m/s, peak |wz| {peak_w:.3f} rad/s')
