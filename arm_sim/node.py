@@ -36,6 +36,7 @@ from .person import TASKS, PersonParams
 from .servo import NO_WARNING, STATUS_TEXT, ServoParams
 
 SPEC = load_spec('arm_sim')     # arm_sim/parameters.yaml
+BEHIND = 0.95                   # a real-time factor below this since the last report: a warning
 
 
 class ArmSimNode(Node):
@@ -69,6 +70,7 @@ class ArmSimNode(Node):
         self.late_ticks = 0
         self.busy = 0.0                 # CPU seconds the simulation thread spent
         self._wall_start = None
+        self._last_report = (0.0, 0.0)  # (sim time, monotonic) at the last /diagnostics
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='arm_sim', daemon=True)
         self._thread.start()
@@ -153,7 +155,11 @@ class ArmSimNode(Node):
             sim = self.sim
             status, counts, t, blocked = sim.status, dict(sim.counts), sim.time, sim.blocked
             phase = sim.person.phase if sim.person.t0 is not None else 'not started'
-        wall = time.monotonic() - self._wall_start if self._wall_start else 0.0
+        now = time.monotonic()
+        wall = now - self._wall_start if self._wall_start else 0.0
+        last_t, last_wall = self._last_report
+        recent = (t - last_t) / (now - last_wall) if now > last_wall and last_wall else 1.0
+        self._last_report = (t, now)
         level, message = names.OK, STATUS_TEXT[status]
         if status != NO_WARNING:
             level = names.WARN
@@ -161,8 +167,13 @@ class ArmSimNode(Node):
             level, message = names.WARN, f'{message}; blocked: the joints are held'
         if self.late_ticks:
             level, message = names.WARN, f'{message}; fell behind real time {self.late_ticks} times'
+        if recent < BEHIND:
+            # the arm then moves slower than commanded in wall time: a supervisor listening
+            # to arm_pose sees an arm that does not follow
+            level, message = names.WARN, f'{message}; behind real time: {recent:.2f} since the last report'
         values = {'servo_status': status, 'sim_time': f'{t:.2f}',
                   'real_time_factor': f'{t / wall:.3f}' if wall > 0 else 'n/a',
+                  'real_time_factor_recent': f'{recent:.3f}',
                   'cpu_per_sim_second': f'{self.busy / t:.3f}' if t > 0 else 'n/a',
                   'late_resyncs': self.late_ticks, 'blocked': blocked, 'person_phase': phase,
                   'twists_taken': counts['commands'], 'twists_refused_unknown_frame': counts['unknown_frame'],
