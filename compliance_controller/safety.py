@@ -328,6 +328,8 @@ class Supervisor:
         self.consecutive_accepted += 1
         self.last_stamp, self.last_receipt = int(stamp_ns), mono
         self.latest = np.concatenate([force, torque])
+        if self.state == PAUSED and self.device_held(mono):
+            self._resume(mono)               # held while the input was away: follows now
         if self.state != RUNNING:
             return stop
         dt = 0.0 if self._law_receipt is None else min(mono - self._law_receipt, self.limits.max_input_age)
@@ -659,7 +661,10 @@ class Supervisor:
         return None
 
     def _resume(self, mono: float) -> Command | None:
-        """The device is held again: follow from the velocity the arm has now."""
+        """The device is held again: follow from the velocity the arm has now, once the
+        input is fresh (until then it stays paused)."""
+        if self.last_receipt is None or mono - self.last_receipt > self.limits.max_input_age:
+            return None
         if self.state == STOPPING and self.ramp.end_state == PAUSED:
             self.law.velocity[:] = self.ramp.at(mono)
         elif self.state != PAUSED:

@@ -166,6 +166,20 @@ def test_a_release_ramps_to_zero_and_a_fresh_press_follows_again_without_a_jump(
     assert np.all(np.diff(v) <= PARAMS.max_linear_accel * DT * (1 + 1e-9))   # acceleration-limited
 
 
+def test_a_press_while_the_input_is_away_waits_for_fresh_input_then_follows():
+    b = Guided()
+    b.running(PUSH)
+    b.device = False
+    b.sv.on_enabling_device(False, b'device', b.mono)
+    b.until(lambda: b.sv.state == PAUSED, 0.2)
+    b.until(lambda: False, 2 * b.sv.limits.max_input_age)    # the estimator is gone too
+    b.device = True
+    b.until(lambda: False, 0.5)                          # held, no wrench for 0.5 s: still paused
+    assert b.sv.state == PAUSED and b.sv.faults == {}
+    v = speeds(b.stream(30, PUSH))                       # the input is back: it follows, from rest
+    assert b.sv.state == RUNNING and v[0] == 0.0 and v[-1] > 0.0
+
+
 def test_a_press_during_the_ramp_follows_on_from_the_speed_the_ramp_reached():
     # At the default gains and limits a ramp is over before a hand can press again (38 ms
     # from the 0.12 m/s of the 60 N limit); at the highest the ranges allow it lasts 80 ms.

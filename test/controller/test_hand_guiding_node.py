@@ -84,7 +84,8 @@ def test_a_servo_halt_zeroes_at_once_named_and_an_unknown_code_is_counted(probe)
     before = int(probe.latest_report()['rejected_servo_status_out_of_range'])
     probe.status.publish(Int8(data=9))
     values = probe.report(lambda v: int(v['rejected_servo_status_out_of_range']) == before + 1)
-    assert values['state'] == 'running'
+    assert values['servo_status'] == '0 no warning' and int(values['stops_servo_halt']) == 0   # not taken
+    probe.arm()                                                  # (the input may have gone quiet meanwhile)
     probe.replies(probe.stream(40, fx=40.0))
     start = probe.count()
     probe.status.publish(Int8(data=5))
@@ -113,15 +114,21 @@ def test_a_second_device_publisher_stops_and_is_an_error(probe):
     with TestNode('second_device') as other:
         probe.replies(probe.stream(40, fx=40.0))
         start = probe.count()
-        streaming = threading.Thread(target=probe.stream, args=(100,), kwargs={'fx': 40.0})
-        streaming.start()                                        # the estimator goes on
+        done = threading.Event()
+
+        def estimator():                                         # goes on until the stop is seen
+            while not done.is_set():
+                probe.stream(1, fx=40.0)
+        streaming = threading.Thread(target=estimator)
+        streaming.start()
         try:
             intruder = other.node.create_publisher(Bool, names.ENABLING_DEVICE, contract_qos())
             intruder.publish(Bool(data=True))
-            probe.wait_zero(start)
+            probe.wait_zero(start, timeout=15.0)
             values = probe.report(lambda v: v['state'] == 'latched' and v['_level'] == ERROR)
             assert values['stop_reason'] == 'multiple_device_publishers' and values['device_publishers'] == '2'
         finally:
+            done.set()
             streaming.join()
     probe.report(lambda v: v['device_publishers'] == '1')
 
