@@ -477,3 +477,28 @@ def test_disable_from_paused_sends_one_zero():
     b.until(lambda: b.sv.state == PAUSED, 0.2)
     ok, _, command = b.sv.set_enabled(False, b.mono)
     assert ok and not np.any(command.twist) and b.sv.state == DISABLED
+
+
+def test_a_restarted_device_is_taken_once_the_old_one_has_been_silent():
+    b = Guided()
+    b.running(PUSH)
+    b.device = False                                 # the device's node dies: a pause
+    b.guide(0.3)
+    assert b.sv.state == PAUSED and b.sv.faults == {}
+    b.sv.on_enabling_device(True, b'restarted', b.mono)   # and comes back with a new GID
+    assert b.sv.faults == {} and b.sv.state == RUNNING and b.sv.device_publisher == b'restarted'
+
+
+def test_while_servo_decelerates_an_arm_slower_than_commanded_is_no_fault():
+    # Servo slows the arm near a singularity (to half here): that is what the code says,
+    # so the arm is not taken for a blocked one; once the code is 0 it is again.
+    b = Guided(Arm())
+    b.running(PUSH)
+    b.guide(0.3)
+    b.sv.on_servo_status(1, b.mono)
+    b.arm.scale = 0.5
+    b.guide(1.0)
+    assert b.sv.state == RUNNING and b.sv.faults == {}, b.sv.events[-3:]
+    b.sv.on_servo_status(0, b.mono)
+    b.guide(1.0)
+    assert b.sv.faults[ARM_NOT_FOLLOWING] == 1
