@@ -17,6 +17,7 @@ setup(
         'phri_live', 'phri_live.*',
         'gripper_driver', 'gripper_driver.*',
         'arm_sim', 'arm_sim.*',
+        'gripper_view', 'gripper_view.*',
     ]),
     # each node's parameter spec (msg_conventions.params), read beside its package
     package_data={'': ['parameters.yaml']},
@@ -26,6 +27,8 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/grippers', glob('config/grippers/*.yaml')),
         (f'share/{PACKAGE}/config/servo', glob('config/servo/*.yaml')),
+        (f'share/{PACKAGE}/config/foxglove', glob('config/foxglove/*.json')),
+        (f'share/{PACKAGE}/config/rviz', glob('config/rviz/*.rviz')),
         (f'share/{PACKAGE}/urdf', glob('urdf/*.xacro')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
         (f'share/{PACKAGE}/config/sros2', glob('config/sros2/*.xml')),
@@ -47,6 +50,7 @@ setup(
             'compliance_controller = compliance_controller.node:main',
             'grip_controller = grip_controller.node:main',
             'arm_sim = arm_sim.node:main',
+            'gripper_view = gripper_view.node:main',
         ],
     },
 )

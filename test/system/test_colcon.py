@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from test.support.foxglove_client import free_port
 from test.support.paths import REPO
 from test.support.rosutil import NodeProcess
 
@@ -28,11 +29,13 @@ def installed(tmp_path_factory):
 
 def test_colcon_installs_executables_config_and_the_package_marker(installed):
     for executable in ('force_estimator', 'gripper_driver', 'compliance_controller', 'grip_controller',
-                       'arm_sim', 'gripper_pipeline', 'phri'):
+                       'arm_sim', 'gripper_pipeline', 'gripper_view', 'phri'):
         assert (installed / 'lib' / 'phri_gripper' / executable).exists(), executable
     share = installed / 'share' / 'phri_gripper'
     assert (share / 'package.xml').exists()
     assert (share / 'config' / 'grippers' / 'taislab_4f_compliant.yaml').exists()
+    assert (share / 'config' / 'foxglove' / 'phri_gripper.json').exists()
+    assert (share / 'config' / 'rviz' / 'phri_gripper.rviz').exists()
     assert (installed / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'phri_gripper').exists()
 
 
@@ -43,12 +46,15 @@ def test_colcon_installs_executables_config_and_the_package_marker(installed):
     ('grip_controller', 'grip controller ready'),
     ('arm_sim', 'arm_sim ready'),
     ('gripper_pipeline', 'with the sim backend'),
+    ('gripper_view', 'gripper view ready'),
 ])
 def test_installed_node_starts_and_stops_cleanly(installed, executable, ready):
     # What `source install/setup.bash` would set for this package (no ROS install here).
     site = next((installed / 'lib').glob('python3*/site-packages'))
     env = dict(os.environ, AMENT_PREFIX_PATH=str(installed), PYTHONPATH=str(site))
-    node = NodeProcess(None, executable=installed / 'lib' / 'phri_gripper' / executable, env=env)
+    # the view's Foxglove server on a port of its own, not the default another run may hold
+    params = {'foxglove_port': free_port()} if executable == 'gripper_view' else None
+    node = NodeProcess(None, params, executable=installed / 'lib' / 'phri_gripper' / executable, env=env)
     started = node.wait_for_output(ready, timeout=30)
     assert node.stop() == 0 and started, node.text()      # Ctrl-C: a clean, successful end
     if executable == 'force_estimator':

@@ -17,11 +17,13 @@ LAYER = {
     'gripper_model': 1,
     'gripper_driver': 2, 'force_estimator': 2, 'compliance_controller': 2, 'grip_controller': 2,
     'arm_sim': 2,
+    'gripper_view': 2,
     'phri_tools': 3,
     'phri_live': 4,
 }
 ROS_MODULES = {'rclpy', 'sensor_msgs', 'geometry_msgs', 'std_msgs', 'std_srvs', 'diagnostic_msgs',
-               'rcl_interfaces', 'builtin_interfaces', 'lifecycle_msgs', 'rosgraph_msgs'}
+               'rcl_interfaces', 'builtin_interfaces', 'lifecycle_msgs', 'rosgraph_msgs',
+               'visualization_msgs'}
 # Below the top layer only these modules may touch ROS: the nodes and the contract's ROS glue.
 ROS_ALLOWED = {'node.py', 'ros.py'}
 NOT_RUNTIME = {'test', 'bench'}

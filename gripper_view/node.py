@@ -1,0 +1,351 @@
+"""gripper_view node: the chain's topics in, `markers` and a Foxglove server out (docs/view.md).
+
+Thin wrapper around the ROS-free scene (scene.py), robot model (robot.py) and Foxglove
+bridge (bridge.py). It only subscribes, best effort (a publisher of the chain never waits
+for it and never resends to it), and every subscription is raw: a message is kept as its
+CDR bytes and, when a Foxglove client watches its topic, handed to the server as they are.
+Only the latest message of each input the markers draw is decoded, once per marker frame.
+"""
+import importlib
+import sys
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Point, PoseStamped, Quaternion, Vector3Stamped, WrenchStamped
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.time import Duration
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA, String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from gripper_model.description import DescriptionError, load_description
+from msg_conventions import names
+from msg_conventions.contact import ContactForcesError, contact_arrays
+from msg_conventions.joints import JointError, JointLayout
+from msg_conventions.ros import Health, ParameterError, RateMeter, contract_qos, declare_parameters, run_node
+
+from . import scene
+from .robot import RobotModel, expand_xacro, joint_angles
+from .schemas import SchemaError
+
+# name: (default, description[, (low, high, unit)]): read-only, declared with their ranges.
+PARAMETERS = {
+    'gripper': (names.DEFAULT_GRIPPER, 'gripper description: its URDF and kinematics'),
+    'prefix': ('', "prefix of the URDF's frames (the xacro's prefix:=): the markers are in "
+               'PREFIXgripper_link'),
+    'rate': (20.0, 'markers published per second', (10.0, 100.0, 'Hz')),
+    'stale_after': (0.5, 'an input that has not arrived for this long is not drawn', (0.05, 10.0, 's')),
+    'force_scale': (0.005, 'arrow length per newton of force (20 N: 10 cm)', (1e-4, 0.1, 'm/N')),
+    'torque_scale': (3.0, 'angle of the torque arc per newton metre about Z', (0.1, 100.0, 'rad/(N m)')),
+    'mu': (0.5, "a finger is drawn slipping when its tangential load exceeds mu x its normal "
+           "force (the grip controller's mu)", (0.05, 2.0)),
+    'foxglove_port': (8765, 'port of the Foxglove WebSocket server; 0 turns it off', (0, 65535)),
+    'foxglove_host': ('127.0.0.1', 'address the Foxglove server listens on; 0.0.0.0 serves every '
+                      'interface (the lab network)'),
+    'discovery_period': (1.0, "seconds between looks for the namespace's topics to serve", (0.1, 60.0, 's')),
+    'publish_description': (True, 'publish robot_description (transient local) from the URDF; false '
+                            'where robot_state_publisher does'),
+    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
+}
+
+# What the markers draw: relative topic -> type.
+INPUTS = {
+    names.JOINT_STATES: JointState, names.INTERACTION_WRENCH: WrenchStamped,
+    names.GROUND_TRUTH_WRENCH: WrenchStamped, names.CONTACT_FORCES: JointState,
+    names.INTENT: Vector3Stamped, names.LIMB_POSE: PoseStamped, names.GROUND_TRUTH_LIMB_POSE: PoseStamped,
+    names.DIAGNOSTICS: DiagnosticArray,
+}
+MARKERS = 'markers'
+ROBOT_DESCRIPTION = 'robot_description'
+TRANSFORMS = 'view/transforms'     # foxglove.FrameTransforms of every URDF link, Foxglove only
+MARKER_TYPES = {scene.ARROW: Marker.ARROW, scene.LINE_STRIP: Marker.LINE_STRIP, scene.LINE_LIST: Marker.LINE_LIST,
+                scene.CYLINDER: Marker.CYLINDER, scene.SPHERE: Marker.SPHERE, scene.TEXT: Marker.TEXT_VIEW_FACING}
+
+
+def view_qos() -> QoSProfile:
+    """Best effort, KEEP_LAST 10: matches the contract's reliable publishers without asking
+    them for acknowledgements or resends."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=names.QOS_DEPTH,
+                      reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+
+
+def latched_qos() -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class Feed:
+    """The latest message of one topic, as bytes, and when it arrived."""
+
+    def __init__(self, msg_type):
+        self.msg_type = msg_type
+        self.data = None
+        self.arrival = -float('inf')
+        self.count = 0
+        self._decoded = (None, None)
+
+    def latest(self, now: float, max_age: float):
+        """The latest message decoded (once), or None if none arrived within max_age."""
+        if self.data is None or now - self.arrival > max_age:
+            return None
+        if self._decoded[0] != self.count:
+            self._decoded = (self.count, deserialize_message(self.data, self.msg_type))
+        return self._decoded[1]
+
+
+def message_class(type_name: str):
+    """'pkg/msg/Type' -> the message class; SchemaError if it cannot be imported."""
+    package, kind, name = (type_name.split('/') + ['', ''])[:3]
+    try:
+        return getattr(importlib.import_module(f'{package}.{kind}'), name)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise SchemaError(f'{type_name}: {exc}') from exc
+
+
+def to_marker(shape: scene.Shape, frame: str, stamp, lifetime) -> Marker:
+    m = Marker(ns=shape.ns, id=shape.id, type=MARKER_TYPES[shape.kind], action=Marker.ADD,
+               text=shape.text, frame_locked=True, lifetime=lifetime)
+    m.header.frame_id, m.header.stamp = frame, stamp
+    m.scale.x, m.scale.y, m.scale.z = (float(v) for v in shape.scale)
+    m.color = ColorRGBA(r=shape.colour[0], g=shape.colour[1], b=shape.colour[2], a=shape.colour[3])
+    if shape.kind in (scene.ARROW, scene.LINE_STRIP, scene.LINE_LIST):
+        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in shape.points]
+        m.pose.orientation.w = 1.0
+    else:
+        x, y, z = (float(v) for v in shape.points[0])
+        m.pose.position = Point(x=x, y=y, z=z)
+        qx, qy, qz, qw = shape.orientation
+        m.pose.orientation = Quaternion(x=qx, y=qy, z=qz, w=qw)
+    return m
+
+
+def wrench_values(msg: WrenchStamped) -> np.ndarray:
+    w = msg.wrench
+    return np.array([w.force.x, w.force.z, w.torque.z])
+
+
+def planar_pose(msg: PoseStamped) -> np.ndarray:
+    p, q = msg.pose.position, msg.pose.orientation
+    return np.array([p.x, p.z, 2.0 * np.arctan2(q.z, q.w)])
+
+
+class GripperViewNode(Node):
+
+    def __init__(self):
+        super().__init__('gripper_view')
+        p = declare_parameters(self, PARAMETERS)
+        self.description = load_description(p['gripper'])
+        self.robot = RobotModel(expand_xacro(self.description.name, p['prefix']))
+        self.prefix = p['prefix']
+        self.frame = p['prefix'] + names.DEFAULT_FRAME
+        self.stale_after = p['stale_after']
+        self.scales = scene.Scales(force=p['force_scale'], torque=p['torque_scale'], mu=p['mu'])
+        self.layout = JointLayout(self.description.n_fingers, self.description.measured_joints)
+        self.lifetime = Duration(seconds=max(0.5, 5.0 / p['rate'])).to_msg()
+        self.markers_topic = self.resolve_topic_name(MARKERS)
+        self.markers = self.create_publisher(MarkerArray, MARKERS, contract_qos())
+        own = {self.markers_topic}
+        self.description_msg = String(data=self.robot.urdf)
+        if p['publish_description']:
+            own.add(self.resolve_topic_name(ROBOT_DESCRIPTION))
+            self.create_publisher(String, ROBOT_DESCRIPTION, latched_qos()).publish(self.description_msg)
+        self.namespace_prefix = self.get_namespace().rstrip('/') + '/'
+        self.own_topics = own
+        self.feeds: dict[str, Feed] = {}
+        self.dropped: dict[str, int] = {}
+        self.states: dict[str, tuple] = {}       # the controllers' states: (value, arrival)
+        self.unserved: dict[str, str] = {}       # topic -> why it is not served
+        self.published = 0
+        self._rate = RateMeter()
+
+        self.bridge = None
+        if p['foxglove_port']:
+            self.bridge = self._start_bridge(p['foxglove_port'], p['foxglove_host'])
+        for topic, msg_type in INPUTS.items():
+            self.serve(self.resolve_topic_name(topic), msg_type)
+        if self.bridge is not None:
+            self.serve_own(self.markers_topic, 'visualization_msgs/msg/MarkerArray')
+            self.serve_own(self.resolve_topic_name(ROBOT_DESCRIPTION), 'std_msgs/msg/String')
+            self.create_timer(p['discovery_period'], self.discover)
+        self.create_timer(1.0 / p['rate'], self.tick)
+        self.health = Health(self, 'view', p['diagnostics_period'], self.report)
+        where = 'off (foxglove_port 0)' if self.bridge is None else self.url
+        self.get_logger().info(
+            f'gripper view ready: {self.description.name}, markers on {self.markers_topic} in {self.frame} at '
+            f'{p["rate"]:g} Hz; Foxglove: {where}')
+
+    def _start_bridge(self, port: int, host: str):
+        from .bridge import Bridge
+        try:
+            bridge = Bridge(port, host, f'phri_gripper {self.get_fully_qualified_name()}')
+        except RuntimeError as exc:
+            raise ParameterError(f"parameter 'foxglove_port': cannot serve on {host}:{port}: {exc}") from exc
+        self.url = f'ws://{"localhost" if host in ("127.0.0.1", "0.0.0.0") else host}:{bridge.port}'
+        return bridge
+
+    # -- topics -------------------------------------------------------------------------
+
+    def serve(self, topic: str, msg_type, type_name: str | None = None):
+        """Subscribe `topic` raw: its latest bytes kept, forwarded to Foxglove while watched."""
+        type_name = type_name or f'{msg_type.__module__.split(".")[0]}/msg/{msg_type.__name__}'
+        if self.bridge is not None:
+            try:
+                self.bridge.add_ros_topic(topic, type_name)
+            except SchemaError as exc:
+                self.unserved[topic] = str(exc)
+        feed = self.feeds[topic] = Feed(msg_type)
+        qos = latched_qos() if topic.endswith('/' + ROBOT_DESCRIPTION) else view_qos()
+        self.create_subscription(msg_type, topic, lambda data: self.on_message(topic, feed, data), qos, raw=True)
+
+    def serve_own(self, topic: str, type_name: str):
+        try:
+            self.bridge.add_ros_topic(topic, type_name)
+        except SchemaError as exc:
+            self.unserved[topic] = str(exc)
+
+    def on_message(self, topic: str, feed: Feed, data: bytes):
+        feed.data, feed.arrival, feed.count = data, time.monotonic(), feed.count + 1
+        if topic == names.DIAGNOSTICS:
+            self.read_diagnostics(data)
+        if self.bridge is not None:
+            self.bridge.forward(topic, data, time.time_ns())
+
+    def discover(self):
+        """Serve every topic of the namespace (and /diagnostics) not served yet."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.feeds or topic in self.own_topics or topic in self.unserved:
+                continue
+            if not topic.startswith(self.namespace_prefix):
+                continue
+            try:
+                self.serve(topic, message_class(types[0]), types[0])
+            except SchemaError as exc:
+                self.unserved[topic] = str(exc)
+                self.health.log_first('unserved_topic', f'not serving {topic} to Foxglove: {exc}')
+
+    # -- one frame ----------------------------------------------------------------------
+
+    def inputs(self) -> scene.Inputs:
+        now = time.monotonic()
+
+        def latest(topic):
+            return self.feeds[self.resolve_topic_name(topic)].latest(now, self.stale_after)
+        found = scene.Inputs()
+        joints = latest(names.JOINT_STATES)
+        if joints is not None:
+            found.joints = self.checked('joint_states', lambda: self.layout.positions(joints.name, joints.position),
+                                        JointError, finite=False)
+        for topic, field in ((names.INTERACTION_WRENCH, 'wrench'), (names.GROUND_TRUTH_WRENCH, 'wrench_truth')):
+            msg = latest(topic)
+            if msg is not None:
+                setattr(found, field, self.checked(topic, lambda: wrench_values(msg)))
+        for topic, field in ((names.LIMB_POSE, 'limb'), (names.GROUND_TRUTH_LIMB_POSE, 'limb_truth')):
+            msg = latest(topic)
+            if msg is not None:
+                setattr(found, field, self.checked(topic, lambda: planar_pose(msg)))
+        intent = latest(names.INTENT)
+        if intent is not None:
+            found.intent = self.checked('intent', lambda: np.array([intent.vector.x, intent.vector.z]))
+        contact = latest(names.CONTACT_FORCES)
+        if contact is not None:
+            found.contact = self.checked('contact_forces', lambda: np.array(contact_arrays(
+                contact.name, contact.effort, self.description.n_fingers)), ContactForcesError)
+        found.controller = self.fresh_state('controller', now)
+        found.grip = self.fresh_state('grip', now) or {}
+        return found
+
+    def fresh_state(self, which: str, now: float):
+        value, arrival = self.states.get(which, (None, -float('inf')))
+        # a node reports every diagnostics_period (1 s by default): three periods missed is gone
+        return value if now - arrival <= max(3.0, self.stale_after) else None
+
+    def read_diagnostics(self, data: bytes):
+        """The controllers' states from their /diagnostics statuses (each node reports its own,
+        about once a second, so every message is read, not only the latest)."""
+        try:
+            msg = deserialize_message(data, DiagnosticArray)
+        except Exception as exc:      # rclpy raises a bare exception type for bad CDR
+            return self.drop('bad_diagnostics', str(exc))
+        now = time.monotonic()
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name.startswith(f'{self.namespace_prefix}compliance_controller:') and 'state' in values:
+                self.states['controller'] = (values['state'], now)
+            elif status.name.startswith(f'{self.namespace_prefix}grip_controller:'):
+                self.states['grip'] = ({'enabled': values.get('enabled') == 'True',
+                                        'at_bound': values.get('at_comfort_bound') == 'True'}, now)
+
+    def checked(self, cause: str, read, errors=(), finite: bool = True):
+        """read() if it succeeds with finite numbers, else None, counted by cause."""
+        try:
+            value = read()
+        except (ValueError, *errors) as exc:
+            return self.drop(f'bad_{cause.replace("/", "_")}', str(exc))
+        if finite and not np.isfinite(value).all():
+            return self.drop(f'non_finite_{cause.replace("/", "_")}', 'a value is NaN or infinite')
+        return value
+
+    def drop(self, cause: str, detail: str):
+        self.dropped[cause] = self.dropped.get(cause, 0) + 1
+        self.health.log_first(cause, f'not drawing this input ({cause}): {detail}')
+        return None
+
+    def tick(self):
+        inputs = self.inputs()
+        stamp = self.get_clock().now().to_msg()
+        array = MarkerArray(markers=[Marker(action=Marker.DELETEALL, ns='')])
+        array.markers[0].header.frame_id = self.frame
+        array.markers += [to_marker(s, self.frame, stamp, self.lifetime)
+                          for s in scene.scene(self.description, inputs, self.scales)]
+        self.markers.publish(array)
+        self.published += 1
+        if self.bridge is None:
+            return
+        now_ns = time.time_ns()
+        if self.bridge.watched(self.markers_topic):
+            self.bridge.forward(self.markers_topic, serialize_message(array), now_ns)
+        description = self.resolve_topic_name(ROBOT_DESCRIPTION)
+        if description in self.bridge.listener.take_new_subscriptions() or self.published == 1:
+            data = self.feeds[description].data if description in self.feeds else None
+            self.bridge.forward(description, data or serialize_message(self.description_msg), now_ns)
+        if inputs.joints is not None:
+            angles = joint_angles(self.description, inputs.joints, self.prefix)
+            self.bridge.send_transforms(self.resolve_topic_name(TRANSFORMS), self.robot.transforms(angles),
+                                        self.get_clock().now().nanoseconds)
+
+    def report(self):
+        rate = self._rate.rate(self.published, time.monotonic())
+        joint_feed = self.feeds[self.resolve_topic_name(names.JOINT_STATES)]
+        level, message = names.OK, 'drawing'
+        if time.monotonic() - joint_feed.arrival > self.stale_after:
+            level, message = names.WARN, 'waiting for joint_states'
+        values = {'markers_published': self.published, 'marker_rate_hz': f'{rate:.1f}',
+                  'foxglove': 'off' if self.bridge is None else self.url}
+        if self.bridge is not None:
+            counts = dict(self.bridge.listener.counts)
+            values.update({'foxglove_clients_watching': self.bridge.clients(),
+                           'foxglove_subscribes': counts['subscribes'],
+                           'foxglove_unsubscribes': counts['unsubscribes'],
+                           'foxglove_messages_forwarded': self.bridge.forwarded,
+                           'topics_served': len(self.bridge.channels), 'topics_not_served': len(self.unserved)})
+        values.update({f'received_{t.removeprefix(self.namespace_prefix).replace("/", "_")}': f.count
+                       for t, f in sorted(self.feeds.items())})
+        values.update({f'dropped_{cause}': n for cause, n in sorted(self.dropped.items())})
+        return level, message, self.description.name, values
+
+    def destroy_node(self):
+        if self.bridge is not None:
+            self.bridge.close()
+            self.bridge = None
+        return super().destroy_node()
+
+
+def main(args=None) -> int:
+    return run_node(GripperViewNode, args, (DescriptionError,), 'gripper_view')
+
+
+if __name__ == '__main__':
+    sys.exit(main())
