@@ -147,13 +147,13 @@ class GripperViewNode(Node):
         self.lifetime = Duration(seconds=max(0.5, 5.0 / p['rate'])).to_msg()
         self.markers_topic = self.resolve_topic_name(MARKERS)
         self.markers = self.create_publisher(MarkerArray, MARKERS, contract_qos())
-        own = {self.markers_topic}
+        self.description_topic = self.resolve_topic_name(ROBOT_DESCRIPTION)
         self.description_msg = String(data=self.robot.urdf)
+        self.own_topics = {self.markers_topic}
         if p['publish_description']:
-            own.add(self.resolve_topic_name(ROBOT_DESCRIPTION))
+            self.own_topics.add(self.description_topic)
             self.create_publisher(String, ROBOT_DESCRIPTION, latched_qos()).publish(self.description_msg)
         self.namespace_prefix = self.get_namespace().rstrip('/') + '/'
-        self.own_topics = own
         self.feeds: dict[str, Feed] = {}
         self.dropped: dict[str, int] = {}
         self.states: dict[str, tuple] = {}       # the controllers' states: (value, arrival)
@@ -166,9 +166,11 @@ class GripperViewNode(Node):
             self.bridge = self._start_bridge(p['foxglove_port'], p['foxglove_host'])
         for topic, msg_type in INPUTS.items():
             self.serve(self.resolve_topic_name(topic), msg_type)
+        if not p['publish_description']:       # robot_state_publisher's, forwarded
+            self.serve(self.description_topic, String)
         if self.bridge is not None:
-            self.serve_own(self.markers_topic, 'visualization_msgs/msg/MarkerArray')
-            self.serve_own(self.resolve_topic_name(ROBOT_DESCRIPTION), 'std_msgs/msg/String')
+            for topic in self.own_topics:
+                self.serve_own(topic)
             self.create_timer(p['discovery_period'], self.discover)
         self.create_timer(1.0 / p['rate'], self.tick)
         self.health = Health(self, 'view', p['diagnostics_period'], self.report)
@@ -200,7 +202,8 @@ class GripperViewNode(Node):
         qos = latched_qos() if topic.endswith('/' + ROBOT_DESCRIPTION) else view_qos()
         self.create_subscription(msg_type, topic, lambda data: self.on_message(topic, feed, data), qos, raw=True)
 
-    def serve_own(self, topic: str, type_name: str):
+    def serve_own(self, topic: str):
+        type_name = 'std_msgs/msg/String' if topic == self.description_topic else 'visualization_msgs/msg/MarkerArray'
         try:
             self.bridge.add_ros_topic(topic, type_name)
         except SchemaError as exc:
@@ -307,10 +310,12 @@ class GripperViewNode(Node):
         now_ns = time.time_ns()
         if self.bridge.watched(self.markers_topic):
             self.bridge.forward(self.markers_topic, serialize_message(array), now_ns)
-        description = self.resolve_topic_name(ROBOT_DESCRIPTION)
-        if description in self.bridge.listener.take_new_subscriptions() or self.published == 1:
-            data = self.feeds[description].data if description in self.feeds else None
-            self.bridge.forward(description, data or serialize_message(self.description_msg), now_ns)
+        if self.description_topic in self.bridge.listener.take_new_subscriptions():
+            # latched in ROS; a client that subscribes later gets it again here
+            feed = self.feeds.get(self.description_topic)
+            data = feed.data if feed is not None else serialize_message(self.description_msg)
+            if data is not None:
+                self.bridge.forward(self.description_topic, data, now_ns)
         if inputs.joints is not None:
             angles = joint_angles(self.description, inputs.joints, self.prefix)
             self.bridge.send_transforms(self.resolve_topic_name(TRANSFORMS), self.robot.transforms(angles),

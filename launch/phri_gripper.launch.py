@@ -5,6 +5,10 @@
         twist_topic:=/servo_node/delta_twist_cmds servo_status_topic:=/servo_node/status \
         arm_pose_topic:=/franka_robot_state_broadcaster/current_pose
 
+view:=true adds gripper_view: markers, and a Foxglove server on ws://localhost:8765
+(config/foxglove/, config/rviz/; docs/view.md); robot_state_publisher gives it the tf and
+the robot_description.
+
 robot_state_publisher turns the driver's joint_states into the gripper's tf from
 urdf/<gripper>.urdf.xacro; each node reads its defaults from config/<node>.yaml. With
 twist_topic:=/servo_node/delta_twist_cmds the controller commands MoveIt Servo
@@ -15,6 +19,7 @@ import os
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
 from launch.substitutions import Command, LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
@@ -35,6 +40,7 @@ ARGUMENTS = {
                        "(geometry_msgs/PoseStamped), e.g. a robot state broadcaster's current pose"),
     'require_enabling_device': ('true', 'the arm moves only while the enabling device is held'),
     'require_arm_feedback': ('false', 'enable needs a fresh arm_pose and a stale one stops'),
+    'view': ('false', 'true: also gripper_view (markers and a Foxglove server, docs/view.md)'),
 }
 
 
@@ -67,4 +73,7 @@ def generate_launch_description():
                          ('protective_stop', arg['protective_stop_topic']),
                          ('servo_status', arg['servo_status_topic']),
                          ('arm_pose', arg['arm_pose_topic'])]),
+        Node(package='phri_gripper', executable='gripper_view', namespace=arg['namespace'],
+             parameters=[config('gripper_view'), gripper, {'publish_description': False}],
+             condition=IfCondition(arg['view'])),
     ])

@@ -107,10 +107,10 @@ def test_the_launch_file_names_only_what_the_install_has(installed):
     share = installed / 'share' / 'phri_gripper'
     launch = LaunchFile(share / 'launch' / 'phri_gripper.launch.py')
     assert {'gripper', 'backend', 'port', 'protocol', 'namespace', 'twist_topic', 'enabling_device_topic',
-            'protective_stop_topic', 'servo_status_topic', 'arm_pose_topic'} <= set(launch.arguments)
+            'protective_stop_topic', 'servo_status_topic', 'arm_pose_topic', 'view'} <= set(launch.arguments)
     assert launch.used_arguments == set(launch.arguments), 'an argument declared and unused, or used undeclared'
     ours = [n for n in launch.nodes if n[0] == 'phri_gripper']
-    assert {n[1] for n in ours} == {'gripper_driver', 'force_estimator', 'compliance_controller'}
+    assert {n[1] for n in ours} == {'gripper_driver', 'force_estimator', 'compliance_controller', 'gripper_view'}
     for _, executable, files, params, remaps in ours:
         assert (installed / 'lib' / 'phri_gripper' / executable).exists(), executable
         assert files == [executable], 'each node reads its own defaults'
