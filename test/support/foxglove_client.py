@@ -6,6 +6,7 @@ import socket
 import struct
 import threading
 import time
+from contextlib import ExitStack
 
 from websockets.sync.client import connect
 
@@ -23,15 +24,17 @@ def free_port() -> int:
 class Client:
     """One connection; a reader thread files every frame it receives."""
 
-    def __init__(self, port: int, subprotocol: str = SUBPROTOCOL, timeout: float = 10.0):
-        self.ws = connect(f'ws://127.0.0.1:{port}', subprotocols=[subprotocol], open_timeout=timeout,
-                          proxy=None)
+    def __init__(self, port: int, subprotocols=(SUBPROTOCOL,), timeout: float = 10.0):
+        self._stack = ExitStack()
+        self.ws = self._stack.enter_context(connect(f'ws://127.0.0.1:{port}', subprotocols=list(subprotocols),
+                                                    open_timeout=timeout, proxy=None))
         self.server_info = json.loads(self.ws.recv(timeout))
         self.channels: dict[str, dict] = {}           # topic -> advertised channel
         self.statuses: list[dict] = []
-        self.messages: dict[int, list[tuple[int, bytes]]] = {}   # subscription id -> (log time, payload)
+        # subscription id -> (arrival here, monotonic s; the server's log time, ns; payload)
+        self.messages: dict[int, list[tuple[float, int, bytes]]] = {}
         self.closed = threading.Event()
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()   # wait_for holds it while its predicate counts
         self._subscription_topics: dict[int, str] = {}
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -44,7 +47,7 @@ class Client:
                 elif frame and frame[0] == MESSAGE_DATA:
                     sid, log_time = struct.unpack_from('<IQ', frame, 1)
                     with self._lock:
-                        self.messages.setdefault(sid, []).append((log_time, frame[13:]))
+                        self.messages.setdefault(sid, []).append((time.monotonic(), log_time, frame[13:]))
         except Exception:      # the connection closed under the reader
             pass
         finally:
@@ -82,7 +85,7 @@ class Client:
     def send(self, message) -> None:
         self.ws.send(message if isinstance(message, (str, bytes)) else json.dumps(message))
 
-    def received(self, sid: int) -> list[tuple[int, bytes]]:
+    def received(self, sid: int) -> list[tuple[float, int, bytes]]:
         with self._lock:
             return list(self.messages.get(sid, []))
 
@@ -91,7 +94,7 @@ class Client:
             return len(self.messages.get(sid, []))
 
     def close(self):
-        self.ws.close()
+        self._stack.close()
         self._reader.join(timeout=5)
 
     def __enter__(self):
