@@ -28,7 +28,12 @@ spin_once(timeout_sec=0.1), as the nodes did before the events executor. Floor: 
 rclpy nodes (`bench.chain_bare`) passing the same topics with no computation, `rclpy.spin`
 each: what a naive rclpy chain costs on this machine before any work is done.
 
-Writes bench/results/chain.md.
+With `--view`: every run once more with `gripper_view` beside the chain (its own process, its
+Foxglove server on a free port) and a Foxglove client here subscribed to every channel it
+serves, alternating with the runs without it; rows in bench/results/chain_view.md. The view's
+own CPU is not in the chain's CPU columns: its column is separate.
+
+Writes bench/results/chain.md (chain_view.md with --view).
 """
 import argparse
 import json
@@ -54,6 +59,8 @@ NODE_MODULES = ('gripper_driver.node', 'force_estimator.node', 'compliance_contr
 PIPELINE_MODULE = 'phri_live.pipeline'
 WARMUP_S = 2.0
 LABELS = {'three': 'three processes', 'one': 'one process (gripper_pipeline)',
+          'three+view': 'three processes + gripper_view, a Foxglove client watching',
+          'one+view': 'one process + gripper_view, a Foxglove client watching',
           'baseline': 'three processes, SingleThreadedExecutor spin_once (before)',
           'bare': 'floor: three bare rclpy nodes, no computation (bench.chain_bare)'}
 EVENTS = {
@@ -125,11 +132,81 @@ def node_commands(deployment: str, port: str, traced: Path | None) -> list[list[
     return [command(m, extra) for m, extra in zip(NODE_MODULES, (driver, estimator, controller))]
 
 
+class Viewer:
+    """gripper_view beside the chain, and a Foxglove WebSocket client (a process of its own, as
+    a viewer would be) subscribed to every channel it advertises, reading every message."""
+
+    def __init__(self, env: dict, tmp: Path):
+        import socket
+        with socket.socket() as s:
+            s.bind(('127.0.0.1', 0))
+            port = s.getsockname()[1]
+        self.count_file = tmp / 'watched'
+        self.proc = subprocess.Popen([sys.executable, '-m', 'gripper_view.node', '--ros-args', '-r', '__ns:=/gripper',
+                                      '--log-level', 'warn', '-p', f'foxglove_port:={port}'],
+                                     cwd=REPO, env=env, stdout=subprocess.DEVNULL)
+        self.client = subprocess.Popen([sys.executable, '-m', 'bench.chain', '--watch', str(port),
+                                        '--out', str(self.count_file)], cwd=REPO, env=env)
+
+    def wait_watching(self, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.count_file.exists():
+                return True
+            time.sleep(0.05)
+        return False
+
+    def received(self) -> int:
+        return int(self.count_file.read_text() or 0) if self.count_file.exists() else 0
+
+    def close(self) -> int:
+        for proc in (self.client, self.proc):
+            proc.send_signal(signal.SIGINT)
+        for proc in (self.client, self.proc):
+            try:
+                proc.wait(15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        return self.proc.returncode
+
+
+def watch(port: int, out: str):
+    """The client: subscribe to every advertised channel, count the messages until Ctrl-C;
+    `out` appears at the first message and holds the count at the end."""
+    from websockets.sync.client import connect
+    received, deadline = 0, time.monotonic() + 30
+    try:
+        while True:
+            try:
+                with connect(f'ws://127.0.0.1:{port}', subprotocols=['foxglove.sdk.v1'], proxy=None) as ws:
+                    subscribed = set()
+                    for frame in ws:
+                        if isinstance(frame, bytes):
+                            received += 1
+                            if received == 1:
+                                Path(out).write_text('1')
+                            continue
+                        message = json.loads(frame)
+                        if message.get('op') == 'advertise':
+                            new = [c['id'] for c in message['channels'] if c['id'] not in subscribed]
+                            subscribed.update(new)
+                            ws.send(json.dumps({'op': 'subscribe',
+                                                'subscriptions': [{'id': c, 'channelId': c} for c in new]}))
+            except OSError:            # the server is not up yet
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.2)
+    except KeyboardInterrupt:
+        Path(out).write_text(str(received))
+
+
 class Chain:
     """The node processes of one deployment, and the subscriber here."""
 
     def __init__(self, deployment: str, port: str, traced: Path | None = None):
         import rclpy
+        deployment, self.view = deployment.removesuffix('+view'), deployment.endswith('+view')
         self.armed = deployment != 'bare'    # the bare floor has no services and no rules
         from geometry_msgs.msg import TwistStamped
         from rclpy.executors import SingleThreadedExecutor
@@ -138,6 +215,7 @@ class Chain:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
         self.procs = [subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL)
                       for cmd in node_commands(deployment, port, traced)]
+        self.viewer = Viewer(env, Path(port).parent) if self.view else None
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('chain_bench', namespace='/gripper', context=self.context)
@@ -161,7 +239,10 @@ class Chain:
         self.arrivals.append((now, stamp_to_ns(msg.header.stamp)))
 
     def wait_ready(self, timeout: float = 30.0):
-        """Discovery done: the controller's services are up and its twist_cmd is matched here."""
+        """Discovery done: the controller's services are up and its twist_cmd is matched here
+        (and the view's client gets messages: the view's start-up is over)."""
+        if self.viewer and not self.viewer.wait_watching(timeout):
+            raise RuntimeError('the Foxglove client got no message from gripper_view')
         from std_srvs.srv import SetBool, Trigger
         self.enable_client = self.node.create_client(SetBool, 'compliance_controller/enable')
         self.tare_client = self.node.create_client(Trigger, 'force_estimator/tare')
@@ -206,8 +287,14 @@ class Chain:
     def cpu(self) -> list[float]:
         return [cpu_seconds(p.pid) for p in self.procs]
 
+    def view_cpu(self) -> float:
+        return cpu_seconds(self.viewer.proc.pid) if self.viewer else 0.0
+
     def close(self) -> list[int]:
         import rclpy
+        if self.viewer:
+            self.viewer.close()
+            self.watched = self.viewer.received()
         for proc in self.procs:
             proc.send_signal(signal.SIGINT)
         codes = []
@@ -238,7 +325,7 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
             out = Path(tmp) / 'sent.npy'
             lines = start_writer(port.master, rate, warm + count, out)
             enabled_ns = chain.arm(timeout=WARMUP_S)
-            cpu0, wall0 = chain.cpu(), time.monotonic()
+            cpu0, wall0, view0 = chain.cpu(), time.monotonic(), chain.view_cpu()
             if lines.wait() != 0:
                 raise RuntimeError('the writer failed')
             wall1, sent_all = time.monotonic(), np.load(out)
@@ -249,13 +336,14 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
                                               chain.arrivals[-1][1] < sent_all[-1] - 50_000_000):
                 time.sleep(0.05)
             time.sleep(0.2)
-            cpu1 = chain.cpu()
+            cpu1, view1 = chain.cpu(), chain.view_cpu()
             arrivals = np.array(sorted(chain.arrivals, key=lambda a: a[1]), dtype=np.int64).reshape(-1, 2)
         finally:
             if lines is not None and lines.poll() is None:     # a failed run: the writer would block
                 lines.kill()
                 lines.wait()
             codes = chain.close()
+            watched = getattr(chain, 'watched', 0)
             port.close()
     sent = sent_all[warm:]
     wire = wire_ns([len(line) for line in lines_for(warm + count)[warm:]], BAUD)
@@ -270,7 +358,7 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
                 lines_with_twist=int(gave.sum()), latency_ms=(arrivals[ok, 0] - sent[index[ok]]) / 1e6,
                 achieved_rate=(count - 1) / ((sent[-1] - sent[0]) / 1e9),
                 cpu_s=float(cpu.sum()), cpu_by_process=cpu.tolist(), wall_s=wall1 - wall0,
-                cpu_lines=rate * (wall1 - wall0),
+                cpu_lines=rate * (wall1 - wall0), view_cpu_s=view1 - view0, watched=watched,
                 exit_codes=codes, sent=sent, stamps=arrivals[ok, 1], arrival_ns=arrivals[ok, 0],
                 line_index=index[ok])
 
@@ -329,7 +417,54 @@ def summary_row(run: dict) -> str:
             f'{100 * run["cpu_s"] / run["wall_s"]:.0f} % | {",".join(map(str, run["exit_codes"]))} |')
 
 
+VIEW_HEADER = [HEADER[0] + ' gripper_view CPU, share of one core | messages the client got |',
+               HEADER[1] + '---|---|']
+
+
+def view_row(run: dict) -> str:
+    share = 100 * run['view_cpu_s'] / run['wall_s']
+    return summary_row(run) + (f' {share:.0f} % | {run["watched"]} |' if run['deployment'].endswith('+view')
+                               else ' – | – |')
+
+
+def view_comparison(args, rates: list[float], deployments: list[str]) -> int:
+    """Each run without and with the view, alternating, `--repeats` times: chain_view.md."""
+    started, load_before = time.monotonic(), os.getloadavg()
+    runs, again = [], 0
+    for _ in range(args.repeats):
+        for d in deployments:
+            for r in rates:
+                for variant in (d, f'{d}+view'):
+                    for attempt in range(3):       # a run that could not arm in its warm-up is run again
+                        try:
+                            runs.append(one_run(variant, r, args.seconds))
+                            break
+                        except RuntimeError as exc:
+                            again += 1
+                            print(f'{variant} {r:g} Hz: {exc}; again', flush=True)
+                    else:
+                        raise RuntimeError(f'{variant} {r:g} Hz could not arm three times')
+                    print(view_row(runs[-1]), flush=True)
+    runs.sort(key=lambda run: (run['deployment'].removesuffix('+view'), run['rate'], run['deployment']))
+    command = (f'.venv/bin/python -m bench.chain --view --repeats {args.repeats} --warmup {args.warmup:g} '
+               f'--seconds {args.seconds:g} '
+               f'--rates {args.rates} --deployments {args.deployments}')
+    text = [
+        'The chain as in chain.md (gripper_driver (serial) -> force_estimator (analytical) -> '
+        'compliance_controller, taislab_v8 lines of interT1 on a pseudo-terminal), each run once without and '
+        'once with gripper_view beside it (its Foxglove server on, a Foxglove WebSocket client in the benchmark '
+        'process subscribed to every channel the view serves), alternating, so the load of the machine falls '
+        'on both alike. The chain\'s CPU columns are its node processes; the view\'s CPU is its own column. '
+        f'{args.seconds:g} s per run after {args.warmup:g} warm-up seconds; {again} runs that could not tare and '
+        'enable in their warm-up were run again.', '',
+        *VIEW_HEADER, *map(view_row, runs), '']
+    write_timed_results('chain_view', 'The chain with and without gripper_view watching it', command,
+                        load_before, text, elapsed=time.monotonic() - started)
+    return 0
+
+
 def main(argv=None) -> int:
+    global WARMUP_S          # --warmup sets it for the runs (--view only)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=10.0)
     parser.add_argument('--rates', default='100,500')
@@ -337,11 +472,20 @@ def main(argv=None) -> int:
     parser.add_argument('--no-stages', action='store_true', help='skip the per-stage breakdown runs')
     parser.add_argument('--no-baseline', action='store_true',
                         help='skip the SingleThreadedExecutor runs (the nodes before, and the bare floor)')
+    parser.add_argument('--view', action='store_true',
+                        help='each run without and with gripper_view and a Foxglove client (chain_view.md)')
+    parser.add_argument('--repeats', type=int, default=1, help='--view: how many times each pair runs')
+    parser.add_argument('--warmup', type=float, default=WARMUP_S,
+                        help='--view: warm-up seconds to tare and enable in (a loaded machine needs more)')
     parser.add_argument('--writer', type=int, help=argparse.SUPPRESS)
+    parser.add_argument('--watch', type=int, help=argparse.SUPPRESS)
     parser.add_argument('--rate', type=float, help=argparse.SUPPRESS)
     parser.add_argument('--count', type=int, help=argparse.SUPPRESS)
     parser.add_argument('--out', help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.watch is not None:
+        watch(args.watch, args.out)
+        return 0
     if args.writer is not None:
         writer(args.writer, args.rate, args.count, args.out)
         return 0
@@ -350,6 +494,9 @@ def main(argv=None) -> int:
     started, load_before = time.monotonic(), os.getloadavg()
     rates = [float(r) for r in args.rates.split(',')]
     deployments = args.deployments.split(',')
+    if args.view:
+        WARMUP_S = args.warmup
+        return view_comparison(args, rates, deployments)
     runs = [one_run(d, r, args.seconds) for d in deployments for r in rates]
     for run in runs:
         print(summary_row(run), flush=True)

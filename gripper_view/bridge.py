@@ -49,14 +49,14 @@ class Listener(foxglove.ServerListener):
 class Bridge:
     """One Foxglove server on `host`:`port` with its own context (nothing else logs to it)."""
 
-    def __init__(self, port: int, host: str, name: str):
+    def __init__(self, port: int, host: str, name: str, transforms_topic: str):
         self.context = foxglove.Context()
         self.listener = Listener()
         self.server = foxglove.start_server(name=name, host=host, port=port, context=self.context,
                                             server_listener=self.listener)
         self.port = self.server.port
         self.channels: dict[str, foxglove.Channel] = {}
-        self.transforms = None
+        self.transforms = FrameTransformsChannel(transforms_topic, context=self.context)
         self.forwarded = 0
 
     def add_ros_topic(self, topic: str, type_name: str) -> None:
@@ -76,10 +76,8 @@ class Bridge:
             channel.log(bytes(data), log_time=log_time_ns)
             self.forwarded += 1
 
-    def send_transforms(self, topic: str, transforms, stamp_ns: int) -> None:
-        """The robot's link transforms (robot.Transform) on `topic`, if anyone watches."""
-        if self.transforms is None:
-            self.transforms = FrameTransformsChannel(topic, context=self.context)
+    def send_transforms(self, transforms, stamp_ns: int) -> None:
+        """The robot's link transforms (robot.Transform), if anyone watches them."""
         if not self.transforms.has_sinks():
             return
         stamp = Timestamp(sec=stamp_ns // 1_000_000_000, nsec=stamp_ns % 1_000_000_000)

@@ -1,10 +1,12 @@
 """gripper_view node: the chain's topics in, `markers` and a Foxglove server out (docs/view.md).
 
 Thin wrapper around the ROS-free scene (scene.py), robot model (robot.py) and Foxglove
-bridge (bridge.py). It only subscribes, best effort (a publisher of the chain never waits
-for it and never resends to it), and every subscription is raw: a message is kept as its
-CDR bytes and, when a Foxglove client watches its topic, handed to the server as they are.
-Only the latest message of each input the markers draw is decoded, once per marker frame.
+bridge (bridge.py). It only subscribes, and only to what someone watches: the inputs of the
+markers while `markers` (or the transforms) have a subscriber, any other topic while a
+Foxglove client subscribes to its channel; nobody watching, it subscribes to nothing.
+Subscriptions are best effort (a publisher of the chain never waits for the view or resends
+to it) and raw: a message is kept as its CDR bytes and handed to the Foxglove server as they
+are. Only the latest message of each input the markers draw is decoded, once per frame.
 """
 import importlib
 import sys
@@ -155,6 +157,9 @@ class GripperViewNode(Node):
             self.create_publisher(String, ROBOT_DESCRIPTION, latched_qos()).publish(self.description_msg)
         self.namespace_prefix = self.get_namespace().rstrip('/') + '/'
         self.feeds: dict[str, Feed] = {}
+        self.subscriptions_by_topic: dict[str, object] = {}
+        self.inputs_topics = {self.resolve_topic_name(t) for t in INPUTS}
+        self.watching = False                    # anyone watching the markers or the transforms
         self.dropped: dict[str, int] = {}
         self.states: dict[str, tuple] = {}       # the controllers' states: (value, arrival)
         self.unserved: dict[str, str] = {}       # topic -> why it is not served
@@ -166,8 +171,9 @@ class GripperViewNode(Node):
             self.bridge = self._start_bridge(p['foxglove_port'], p['foxglove_host'])
         for topic, msg_type in INPUTS.items():
             self.serve(self.resolve_topic_name(topic), msg_type)
-        if not p['publish_description']:       # robot_state_publisher's, forwarded
+        if not p['publish_description']:       # robot_state_publisher's, forwarded: always held
             self.serve(self.description_topic, String)
+            self.inputs_topics.add(self.description_topic)
         if self.bridge is not None:
             for topic in self.own_topics:
                 self.serve_own(topic)
@@ -182,7 +188,8 @@ class GripperViewNode(Node):
     def _start_bridge(self, port: int, host: str):
         from .bridge import Bridge
         try:
-            bridge = Bridge(port, host, f'phri_gripper {self.get_fully_qualified_name()}')
+            bridge = Bridge(port, host, f'phri_gripper {self.get_fully_qualified_name()}',
+                            self.resolve_topic_name(TRANSFORMS))
         except RuntimeError as exc:
             raise ParameterError(f"parameter 'foxglove_port': cannot serve on {host}:{port}: {exc}") from exc
         self.url = f'ws://{"localhost" if host in ("127.0.0.1", "0.0.0.0") else host}:{bridge.port}'
@@ -191,16 +198,32 @@ class GripperViewNode(Node):
     # -- topics -------------------------------------------------------------------------
 
     def serve(self, topic: str, msg_type, type_name: str | None = None):
-        """Subscribe `topic` raw: its latest bytes kept, forwarded to Foxglove while watched."""
+        """Offer `topic` to Foxglove clients and keep a feed of it; subscribed while watched (`sync`)."""
         type_name = type_name or f'{msg_type.__module__.split(".")[0]}/msg/{msg_type.__name__}'
         if self.bridge is not None:
             try:
                 self.bridge.add_ros_topic(topic, type_name)
             except SchemaError as exc:
                 self.unserved[topic] = str(exc)
-        feed = self.feeds[topic] = Feed(msg_type)
-        qos = latched_qos() if topic.endswith('/' + ROBOT_DESCRIPTION) else view_qos()
-        self.create_subscription(msg_type, topic, lambda data: self.on_message(topic, feed, data), qos, raw=True)
+        self.feeds[topic] = Feed(msg_type)
+
+    def sync(self):
+        """Subscribe to what someone watches now and to nothing else."""
+        bridge = self.bridge
+        self.watching = self.markers.get_subscription_count() > 0 or (
+            bridge is not None and (bridge.watched(self.markers_topic) or bridge.transforms.has_sinks()))
+        wanted = set(self.inputs_topics) if self.watching else set()
+        if self.description_topic in self.feeds:
+            wanted.add(self.description_topic)
+        if bridge is not None:
+            wanted |= {t for t in self.feeds if bridge.watched(t)}
+        for topic in wanted - self.subscriptions_by_topic.keys():
+            feed = self.feeds[topic]
+            qos = latched_qos() if topic == self.description_topic else view_qos()
+            self.subscriptions_by_topic[topic] = self.create_subscription(
+                feed.msg_type, topic, lambda data, t=topic, f=feed: self.on_message(t, f, data), qos, raw=True)
+        for topic in self.subscriptions_by_topic.keys() - wanted:
+            self.destroy_subscription(self.subscriptions_by_topic.pop(topic))
 
     def serve_own(self, topic: str):
         type_name = 'std_msgs/msg/String' if topic == self.description_topic else 'visualization_msgs/msg/MarkerArray'
@@ -297,6 +320,15 @@ class GripperViewNode(Node):
         return None
 
     def tick(self):
+        self.sync()
+        if self.bridge is not None and self.description_topic in self.bridge.listener.take_new_subscriptions():
+            # latched in ROS; a client that subscribes later gets it again here
+            feed = self.feeds.get(self.description_topic)
+            data = feed.data if feed is not None else serialize_message(self.description_msg)
+            if data is not None:
+                self.bridge.forward(self.description_topic, data, time.time_ns())
+        if not self.watching:
+            return
         inputs = self.inputs()
         stamp = self.get_clock().now().to_msg()
         array = MarkerArray(markers=[Marker(action=Marker.DELETEALL, ns='')])
@@ -307,28 +339,23 @@ class GripperViewNode(Node):
         self.published += 1
         if self.bridge is None:
             return
-        now_ns = time.time_ns()
         if self.bridge.watched(self.markers_topic):
-            self.bridge.forward(self.markers_topic, serialize_message(array), now_ns)
-        if self.description_topic in self.bridge.listener.take_new_subscriptions():
-            # latched in ROS; a client that subscribes later gets it again here
-            feed = self.feeds.get(self.description_topic)
-            data = feed.data if feed is not None else serialize_message(self.description_msg)
-            if data is not None:
-                self.bridge.forward(self.description_topic, data, now_ns)
+            self.bridge.forward(self.markers_topic, serialize_message(array), time.time_ns())
         if inputs.joints is not None:
             angles = joint_angles(self.description, inputs.joints, self.prefix)
-            self.bridge.send_transforms(self.resolve_topic_name(TRANSFORMS), self.robot.transforms(angles),
-                                        self.get_clock().now().nanoseconds)
+            self.bridge.send_transforms(self.robot.transforms(angles), self.get_clock().now().nanoseconds)
 
     def report(self):
         rate = self._rate.rate(self.published, time.monotonic())
         joint_feed = self.feeds[self.resolve_topic_name(names.JOINT_STATES)]
         level, message = names.OK, 'drawing'
-        if time.monotonic() - joint_feed.arrival > self.stale_after:
+        if not self.watching:
+            message = 'idle: nobody watches the markers (subscribed only to what Foxglove clients watch)'
+        elif time.monotonic() - joint_feed.arrival > self.stale_after:
             level, message = names.WARN, 'waiting for joint_states'
         values = {'markers_published': self.published, 'marker_rate_hz': f'{rate:.1f}',
-                  'foxglove': 'off' if self.bridge is None else self.url}
+                  'foxglove': 'off' if self.bridge is None else self.url,
+                  'topics_subscribed': len(self.subscriptions_by_topic)}
         if self.bridge is not None:
             counts = dict(self.bridge.listener.counts)
             values.update({'foxglove_clients_watching': self.bridge.clients(),

@@ -247,3 +247,21 @@ def test_a_port_in_use_or_a_rate_below_ten_hertz_is_one_fatal_line():
             fatal = [line for line in view.text().splitlines() if 'cannot start' in line]
             assert len(fatal) == 1 and needle in fatal[0], view.text()
             assert 'Traceback' not in view.text()
+
+
+def test_nobody_watching_the_view_subscribes_to_nothing(chain):
+    """limb_pose (which the estimator fits only while it has a subscriber) stands for every
+    input: the view subscribes while its markers are watched, and lets go after."""
+    topic = names.bag_topic(names.LIMB_POSE)
+    with TestNode() as tn:
+        assert tn.wait_until(lambda: tn.node.count_subscribers(topic) == 0, 15)
+        watch = Watch(tn)
+        assert tn.wait_until(lambda: tn.node.count_subscribers(topic) == 1, 15)
+        for subscription in watch.subs:
+            tn.node.destroy_subscription(subscription)
+        assert tn.wait_until(lambda: tn.node.count_subscribers(topic) == 0, 15)
+    with Client(chain[1]) as client:        # a Foxglove client's subscription is one too
+        assert client.wait_for(lambda: topic in client.channels)
+        client.subscribe([topic])
+        with TestNode() as tn:
+            assert tn.wait_until(lambda: tn.node.count_subscribers(topic) == 1, 15)
