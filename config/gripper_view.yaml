@@ -1,5 +1,6 @@
-# Default parameters of gripper_view (the values the node declares), for
-# `--ros-args --params-file`. Descriptions, units and ranges: `ros2 param describe`.
+# Generated from gripper_view/parameters.yaml by `python -m msg_conventions.params --write`:
+# the node's defaults, for `--ros-args --params-file`. Descriptions, units and
+# ranges: `ros2 param describe`, or docs/view.md.
 gripper_view:
   ros__parameters:
     diagnostics_period: 1.0

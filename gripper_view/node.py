@@ -27,31 +27,14 @@ from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
 from msg_conventions.contact import ContactForcesError, contact_arrays
 from msg_conventions.joints import JointError, JointLayout
+from msg_conventions.params import load_spec
 from msg_conventions.ros import Health, ParameterError, RateMeter, contract_qos, declare_parameters, run_node
 
 from . import scene
 from .robot import RobotModel, expand_xacro, joint_angles
 from .schemas import SchemaError
 
-# name: (default, description[, (low, high, unit)]): read-only, declared with their ranges.
-PARAMETERS = {
-    'gripper': (names.DEFAULT_GRIPPER, 'gripper description: its URDF and kinematics'),
-    'prefix': ('', "prefix of the URDF's frames (the xacro's prefix:=): the markers are in "
-               'PREFIXgripper_link'),
-    'rate': (20.0, 'markers published per second', (10.0, 100.0, 'Hz')),
-    'stale_after': (0.5, 'an input that has not arrived for this long is not drawn', (0.05, 10.0, 's')),
-    'force_scale': (0.005, 'arrow length per newton of force (20 N: 10 cm)', (1e-4, 0.1, 'm/N')),
-    'torque_scale': (3.0, 'angle of the torque arc per newton metre about Z', (0.1, 100.0, 'rad/(N m)')),
-    'mu': (0.5, "a finger is drawn slipping when its tangential load exceeds mu x its normal "
-           "force (the grip controller's mu)", (0.05, 2.0)),
-    'foxglove_port': (8765, 'port of the Foxglove WebSocket server; 0 turns it off', (0, 65535)),
-    'foxglove_host': ('127.0.0.1', 'address the Foxglove server listens on; 0.0.0.0 serves every '
-                      'interface (the lab network)'),
-    'discovery_period': (1.0, "seconds between looks for the namespace's topics to serve", (0.1, 60.0, 's')),
-    'publish_description': (True, 'publish robot_description (transient local) from the URDF; false '
-                            'where robot_state_publisher does'),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
-}
+SPEC = load_spec('gripper_view')     # gripper_view/parameters.yaml
 
 # What the markers draw: relative topic -> type.
 INPUTS = {
@@ -138,7 +121,7 @@ class GripperViewNode(Node):
 
     def __init__(self):
         super().__init__('gripper_view')
-        p = declare_parameters(self, PARAMETERS)
+        p = declare_parameters(self, SPEC)
         self.description = load_description(p['gripper'])
         self.robot = RobotModel(expand_xacro(self.description.name, p['prefix']))
         self.prefix = p['prefix']
