@@ -259,6 +259,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="live: how long the person's task runs (default: %(default)s, the whole 'guide' task)")
     p.add_argument('--pipeline', action='store_true',
                    help='live: run the chain as the one gripper_pipeline process (and arm_sim) instead of three')
+    p.add_argument('--no-view', action='store_true', help='live: without gripper_view (markers, Foxglove server)')
+    p.add_argument('--view-port', type=int, default=8765,
+                   help="live: gripper_view's Foxglove port (default: %(default)s)")
     p.add_argument('--plot', default='out/demo.png', help='where to write the plot')
     p.set_defaults(func=cmd_demo)
     return parser

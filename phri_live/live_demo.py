@@ -19,7 +19,8 @@ travel. The plot shows true and estimated force and torque, the twist commands, 
 arm's path against the target; a few frames of the arm are rendered offscreen (MuJoCo, EGL).
 A simulated enabling device (`EnablingDevice`) is pressed before the enable and released
 when the person lets go: the arm then ramps to a stop and no law command follows; the plot
-shades the time it was held.
+shades the time it was held. `gripper_view` runs beside the chain, so the run can be watched
+live (Foxglove at ws://localhost:8765, or RViz: the line `view:` says where; `--no-view`).
 """
 import os
 import signal
@@ -61,6 +62,19 @@ def _node_commands(pipeline: bool) -> list[list[str]]:
     return [[sys.executable, '-m', 'gripper_driver.node', *ros, *driver],
             [sys.executable, '-m', 'force_estimator.node', *ros, *estimator],
             [sys.executable, '-m', 'compliance_controller.node', *ros], arm]
+
+
+def _start_view(port: int):
+    """gripper_view beside the chain (its own process, not one of the chain's nodes: the demo
+    does not depend on it); where to connect is printed. None when port is 0."""
+    if not port:
+        return None
+    view = subprocess.Popen([sys.executable, '-m', 'gripper_view.node', '--ros-args', '-r', f'__ns:={names.NAMESPACE}',
+                             '--log-level', 'warn', '-p', f'gripper:={GRIPPER}', '-p', f'foxglove_port:={port}'])
+    print(f'view: watch it live in Foxglove at ws://localhost:{port} (import the layout '
+          f'{share_path("config", "foxglove", "phri_gripper.json")}) or in RViz 2 '
+          f'(-d {share_path("config", "rviz", "phri_gripper.rviz")}); --no-view leaves it out', flush=True)
+    return view
 
 
 def _pose_row(msg) -> tuple:
@@ -205,6 +219,7 @@ def run_live(args) -> int:
           f'compliance_controller -> twist_cmd -> arm_sim; ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}',
           flush=True)
     procs = [subprocess.Popen(cmd) for cmd in _node_commands(args.pipeline)]
+    view = _start_view(0 if args.no_view else args.view_port)
     operator = Operator()
     interrupted, failure, begun, released = False, '', None, None
     try:
@@ -238,6 +253,8 @@ def run_live(args) -> int:
         failure = str(exc)
     finally:
         codes = _stop(procs, interrupted)
+        if view is not None:
+            _stop([view], interrupted)
         operator.close()
     print(f'nodes exited with {",".join(map(str, codes))}', flush=True)
     if failure:

@@ -15,6 +15,7 @@ from gripper_model.description import load_description
 from msg_conventions import names
 from phri_tools.metrics import format_table, wrench_metrics
 from phri_tools.offline import estimate_bag
+from test.support.foxglove_client import free_port
 from test.support.paths import REAL_BAGS, REPO
 
 BAG = REAL_BAGS / 'interY1'       # the shortest real recording (31 s)
@@ -51,10 +52,12 @@ def test_phri_demo_of_a_missing_bag_is_a_clear_error(tmp_path):
 
 def test_phri_demo_live_closes_the_loop_the_arm_follows_the_push_and_the_twist(tmp_path):
     plot = tmp_path / 'live.png'
-    run = _phri_demo('--plot', plot, timeout=300)
+    port = free_port()        # gripper_view's Foxglove server, not on the default another run may hold
+    run = _phri_demo('--plot', plot, '--view-port', port, timeout=300)
     # exit 0: every node exited 0 and 99 % of the samples came back as twists (live_demo._report)
     assert run.returncode == 0, run.stdout + run.stderr
     assert 'nodes exited with 0,0,0,0' in run.stdout
+    assert f'view: watch it live in Foxglove at ws://localhost:{port}' in run.stdout
     # The person (arm_sim's guide task) pushes toward +4 cm along the grasp's X and twists
     # toward +0.3 rad about its Z first: the physics arm follows them, within the controller's
     # travel limits.
