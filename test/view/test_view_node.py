@@ -265,3 +265,28 @@ def test_nobody_watching_the_view_subscribes_to_nothing(chain):
         client.subscribe([topic])
         with TestNode() as tn:
             assert tn.wait_until(lambda: tn.node.count_subscribers(topic) == 1, 15)
+
+
+def test_a_recording_played_with_phri_play_is_drawn_as_the_live_chain(tmp_path):
+    """`phri play BAG` beside the view: the bag's joints, true wrench and true forearm pose
+    are drawn as the live topics are (a synthetic bag of the simulator: it holds its truth)."""
+    import subprocess
+    import sys
+
+    from test.support.paths import REPO
+    bag = REPO / 'bags' / 'synthetic' / 'taislab_4f_push_x_full'
+    with NodeProcess('gripper_view.node', {'foxglove_port': 0}, namespace='/gripper') as view, TestNode() as tn:
+        assert view.wait_for_output(VIEW_READY, 30), view.text()
+        watch = Watch(tn)
+        player = subprocess.Popen([sys.executable, '-m', 'phri_live.cli', 'play', str(bag), '--loop', '--wait', '20'],
+                                  cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        try:
+            def drawn():
+                if not watch.markers:
+                    return set()
+                return {(m.ns, m.id) for m in watch.markers[-1][1].markers}
+            wanted = {('fingers', f) for f in range(4)} | {('wrench_truth', 0), ('limb_truth', 0)}
+            assert tn.wait_until(lambda: wanted <= drawn(), 60), drawn()
+        finally:
+            player.send_signal(2)
+            assert player.wait(30) == 0
