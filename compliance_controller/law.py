@@ -18,7 +18,11 @@ the force. Per observable wrench axis a in (force_x, force_z, torque_z), in this
    derives the condition). The velocity steps at the thresholds go through the acceleration limit.
 3. admittance M_a dv/dt + v / K_a = f: gain K_a [m/s/N or rad/s/(N m)] (the inverse of a
    virtual damping), optional virtual mass M_a [kg or kg m^2]; M_a = 0 is the paper's pure
-   proportional law v = K_a f. Discretised exactly over dt, so stable for any step.
+   proportional law v = K_a f. Discretised exactly over dt, so stable for any step. With
+   `variable_admittance` the gain is K_a times a boost b in [1, boost_max]: it rises while
+   the person pushes steadily along the arm's motion and falls back to 1 at once when the
+   arm moves against their force, funded by an energy tank (variable.py); none once the
+   supervisor has lowered `gain_scale` (the loop rang).
 4. limits: the linear velocity's norm <= max_linear_speed, |omega| <= max_angular_speed, and
    the change per step <= max_linear_accel dt (norm) and max_angular_accel dt. A speed limit
    lowered at run time is reached at the stop deceleration (STOP_*_DECEL), not in one step.
@@ -48,9 +52,11 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from msg_conventions.names import DEFAULT_GRIPPER
 from msg_conventions.params import ParameterError, load_spec
 
-from .stability import envelope_violation
+from .stability import description_grasp, envelope_violation
+from .variable import VariableAdmittance
 
 AXES = ('force_x', 'force_z', 'torque_z')   # = msg_conventions.names.WRENCH_AXES
 FORCE_X, FORCE_Z, TORQUE_Z = range(3)
@@ -67,6 +73,8 @@ STOP_ANGULAR_DECEL = 1.0 / STOP_TIME   # [rad/s^2]
 # ComplianceParams below and of safety.SafetyLimits. A per-axis field is the parameters
 # '{axis}.{field}', in AXES order.
 SPEC = load_spec('compliance_controller')
+# The default gripper's grasp, in series with the person in the stability envelope.
+DEFAULT_GRASP = description_grasp(DEFAULT_GRIPPER)
 
 
 def spec_default(field: str):
@@ -96,13 +104,14 @@ def check_fields(obj) -> None:
             SPEC[f'{axis}.{name}'].within(item)
 
 
-def from_parameters(cls, values: dict):
-    """A dataclass from the node's parameter values ({name: value}, per-axis ones by axis)."""
+def from_parameters(cls, values: dict, **others):
+    """A dataclass from the node's parameter values ({name: value}, per-axis ones by axis),
+    and its fields that are no parameters (`others`)."""
     def value(name):
         if name not in SPEC:
             return tuple(values[f'{axis}.{name}'] for axis in AXES)
         return tuple(values[name]) if isinstance(values[name], list) else values[name]
-    return cls(**{name: value(name) for name in spec_fields(cls)})
+    return cls(**{name: value(name) for name in spec_fields(cls)}, **others)
 
 
 def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -134,8 +143,14 @@ class ComplianceParams:
     max_angular_accel: float = spec_default('max_angular_accel')
     max_travel: float = spec_default('max_travel')
     max_travel_angle: float = spec_default('max_travel_angle')
+    variable_admittance: bool = spec_default('variable_admittance')
+    boost_max: float = spec_default('boost_max')
+    boost_rise_time: float = spec_default('boost_rise_time')
     # roll, pitch, yaw [rad] of the gripper frame in the arm's command frame.
     command_frame_rpy: tuple[float, float, float] = tuple(spec_default('command_frame_rpy'))
+    # (lateral N/m, yaw N m/rad): the gripper description's grasp, what the envelope puts the
+    # person in series with (not a parameter: the node reads it from its `gripper`).
+    grasp_stiffness: tuple[float, float] = DEFAULT_GRASP
     rotation: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -147,7 +162,8 @@ class ComplianceParams:
             raise ParameterError(f'command_frame_rpy must be 3 finite angles, got {self.command_frame_rpy}')
         check_fields(self)
         for axis, gain, mass in zip(AXES, self.gain, self.virtual_mass):
-            violation = envelope_violation(axis, float(gain), float(self.lowpass_cutoff_hz), float(mass))
+            violation = envelope_violation(axis, float(gain), float(self.lowpass_cutoff_hz), float(mass),
+                                           self.grasp_stiffness)
             if violation:
                 raise ParameterError(violation)
 
@@ -172,6 +188,8 @@ class ComplianceLaw:
         self.position = np.zeros(3)   # travel since the reset, in the frame at the reset [m]
         self.yaw = 0.0                # [rad]
         self.gain_scale = 1.0
+        self.variable = VariableAdmittance()
+        self.boost = np.ones(3)
 
     def set_params(self, params: ComplianceParams):
         """New gains and limits from the next step on; the state carries over."""
@@ -189,15 +207,21 @@ class ComplianceLaw:
         magnitude, deadband = np.abs(self.filtered), np.asarray(p.deadband)
         threshold = np.where(self.moving, p.deadband_release * deadband, deadband)
         self.moving = enabled & (magnitude > threshold)
-        target = np.where(self.moving, self.gain_scale * np.asarray(p.gain) * self.filtered, 0.0)
+        # A loop that has rung (gains lowered by the supervisor) gets no boost until re-armed.
+        boosting = p.variable_admittance and self.gain_scale >= 1.0
+        self.boost = (self.variable.update(self.filtered, self.moving, dt, p.boost_max, p.boost_rise_time)
+                      if boosting else np.ones(3))
+        gain = self.gain_scale * self.boost * np.asarray(p.gain)
+        target = np.where(self.moving, gain * self.filtered, 0.0)
         # An axis switched off (at run time) aims at rest at once, whatever its virtual mass.
-        desired = np.where(enabled, self._admittance(target, dt), 0.0)
+        desired = np.where(enabled, self._admittance(target, gain, dt), 0.0)
         self.velocity = self._limit_travel(self._limit(desired, dt), dt)
+        self.variable.record(self.velocity)
         return self.twist(self.velocity)
 
-    def _admittance(self, target: np.ndarray, dt: float) -> np.ndarray:
+    def _admittance(self, target: np.ndarray, gain: np.ndarray, dt: float) -> np.ndarray:
         """Exact step of M dv/dt + v/K = f, i.e. v -> K f with time constant M K (M = 0: at once)."""
-        time_constant = np.asarray(self.params.virtual_mass) * np.asarray(self.params.gain)
+        time_constant = np.asarray(self.params.virtual_mass) * gain
         ratio = np.divide(dt, time_constant, out=np.full(3, np.inf), where=time_constant > 0)
         return target + (self.velocity - target) * np.exp(-ratio)
 

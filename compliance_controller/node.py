@@ -18,6 +18,7 @@ from rclpy.node import Node
 from std_msgs.msg import Bool, Int8
 from std_srvs.srv import SetBool
 
+from gripper_model.description import DescriptionError
 from msg_conventions import names
 from msg_conventions.ros import (
     Health,
@@ -45,6 +46,7 @@ from .safety import (
     Supervisor,
     loosening,
 )
+from .stability import description_grasp
 
 TICK_PERIOD = 0.005   # [s] staleness, clock and publishers checked, stop ramps published, this often
 
@@ -62,6 +64,7 @@ class ComplianceControllerNode(Node):
         declare_parameters(self, SPEC)       # compliance_controller/parameters.yaml
         self.tunable = [p.name for p in SPEC if not p.read_only]
         self.frame_id = self.get_parameter('frame_id').value
+        self.grasp = description_grasp(self.get_parameter('gripper').value)
         params, limits = self._build(self._values())
         self.supervisor = Supervisor(ComplianceLaw(params), limits,
                                      wrench_frame=self.get_parameter('wrench_frame_id').value,
@@ -112,9 +115,9 @@ class ComplianceControllerNode(Node):
         values.update({p.name: p.value for p in changes})
         return values
 
-    @staticmethod
-    def _build(values: dict) -> tuple[ComplianceParams, SafetyLimits]:
-        return from_parameters(ComplianceParams, values), from_parameters(SafetyLimits, values)
+    def _build(self, values: dict) -> tuple[ComplianceParams, SafetyLimits]:
+        return (from_parameters(ComplianceParams, values, grasp_stiffness=self.grasp),
+                from_parameters(SafetyLimits, values))
 
     def on_set_parameters(self, changed) -> SetParametersResult:
         reason = self._refusal(changed)
@@ -269,7 +272,7 @@ def publisher_id(info) -> bytes | None:
 
 
 # A configuration the node cannot run with: one fatal line, exit code 1 (also in gripper_pipeline).
-STARTUP_ERRORS = (ParameterError, InvalidParameterValueException)
+STARTUP_ERRORS = (ParameterError, InvalidParameterValueException, DescriptionError)
 
 
 def main(args=None) -> int:

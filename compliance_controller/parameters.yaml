@@ -7,8 +7,8 @@
 compliance_controller:
   gripper:
     description: >-
-      gripper description (accepted by every node; the controller itself needs no gripper
-      geometry)
+      gripper description: its grasp stiffness, in series with the person, bounds the
+      stability envelope (docs/stability.md)
   frame_id:
     description: "frame_id of twist_cmd: the arm's command frame"
   command_frame_rpy:
@@ -60,21 +60,24 @@ compliance_controller:
       default_value: true
       description: command motion from force_x
       loosens: switching_on
-    # The bounds: the highest gains the stability envelope allows (at a 50 Hz low-pass, no
-    # virtual mass); lower cut-offs and a virtual mass allow less (stability.py). The
-    # defaults, 0.002 m/s/N and 0.03 rad/s/(N m), have a gain margin of 2.2 and 2.3 against
-    # the envelope's stiffest person (5 kN/m, 50 ms delay; docs/stability.md): 10 N commands
-    # 0.02 m/s, 1 N m 0.03 rad/s.
+    # The bounds: the highest gains the stability envelope allows the default gripper's
+    # grasp (at a 50 Hz low-pass, no virtual mass); lower cut-offs, a virtual mass and a
+    # stiffer grasp allow less (stability.py). The defaults, 0.010 m/s/N and 1.0 rad/s/(N m),
+    # are the admittance the authors' arm had with their volunteers (complY1, complT1:
+    # 0.0099 m/s/N, 0.99 rad/s/(N m)); against the envelope's stiffest loop (a 5 kN/m person
+    # in series with the grasp at 1.5x its model's, 60 ms delay) they keep gain margins of
+    # 2.4 and 12.6 and phase margins of 51 and 82 degrees (docs/stability.md): 10 N commands
+    # 0.1 m/s, 0.5 N m 0.5 rad/s.
     gain: &force_gain
       type: double
-      default_value: 0.002
+      default_value: 0.01
       description: >-
         admittance gain: commanded speed per newton (with the low-pass and virtual mass,
         within the stability envelope)
       unit: m/s/N
       loosens: higher
       validation:
-        bounds<>: [0.0, 0.0027]
+        bounds<>: [0.0, 0.0134]
     # The deadbands' defaults sit just above the estimator's error (Fx RMSE 1.2 N, Tz RMSE
     # 0.07 N m): 1.5 N and 0.1 N m.
     deadband: &force_deadband
@@ -111,14 +114,14 @@ compliance_controller:
       loosens: switching_on
     gain:
       type: double
-      default_value: 0.03
+      default_value: 1.0
       description: >-
         admittance gain: commanded angular speed per newton-metre (within the stability
         envelope)
       unit: rad/s/(N m)
       loosens: higher
       validation:
-        bounds<>: [0.0, 0.043]
+        bounds<>: [0.0, 7.0]
     deadband:
       type: double
       default_value: 0.1
@@ -135,9 +138,11 @@ compliance_controller:
       loosens: higher
       validation:
         bounds<>: [0.0, 5.0]
+  # 10 Hz: a 16 ms lag, far below the ~70 ms a person reacts in; at 5 Hz the envelope's
+  # phase margin would allow 0.0099 m/s/N, no more.
   lowpass_cutoff_hz:
     type: double
-    default_value: 5.0
+    default_value: 10.0
     description: cut-off of the first-order low-pass on the wrench
     unit: Hz
     loosens: lower
@@ -163,9 +168,11 @@ compliance_controller:
     validation:
       # ISO/TS 15066 and ISO 10218 collaborative hand guiding: at most 0.25 m/s.
       bounds<>: [0.001, 0.25]
+  # 0.8 rad/s: a point of the forearm 0.25 m from the grasp at the same 0.2 m/s as the linear
+  # limit; both cover what the authors' arm did (95th percentile 0.13 m/s, 0.71 rad/s).
   max_angular_speed:
     type: double
-    default_value: 0.5
+    default_value: 0.8
     description: limit of the commanded angular speed
     unit: rad/s
     loosens: higher
@@ -181,9 +188,10 @@ compliance_controller:
     loosens: higher
     validation:
       bounds<>: [0.01, 2.5]
+  # 5 rad/s^2: above what the law asks on the authors' recordings (99th percentile 4.6).
   max_angular_accel:
     type: double
-    default_value: 2.0
+    default_value: 5.0
     description: limit of the change of commanded angular velocity
     unit: rad/s^2
     loosens: higher
@@ -199,12 +207,42 @@ compliance_controller:
       bounds<>: [0.01, 1.0]
   max_travel_angle:
     type: double
-    default_value: 0.7853981633974483    # 45 degrees
+    default_value: 1.0471975511965976    # 60 degrees: a 45-degree turn with room to brake
     description: the arm turns at most this far from where it was enabled
     unit: rad
     loosens: higher
     validation:
       bounds<>: [0.01, 3.141592653589793]
+  # Variable admittance (variable.py, docs/compliance_controller.md).
+  variable_admittance:
+    type: bool
+    default_value: true
+    description: >-
+      the gain rises with sustained intent and falls back at the first sign of ringing,
+      funded by an energy tank
+    loosens: switching_on
+  boost_max:
+    type: double
+    default_value: 2.0
+    description: >-
+      variable admittance: the most the gain rises while the person pushes steadily along
+      the motion
+    unit: '1'
+    loosens: higher
+    validation:
+      # GM scales as 1 / K (w_180 does not depend on K): up to the required gain margin the
+      # boosted loop at the envelope's corner keeps a margin of at least 1.
+      bounds<>: [1.0, 2.0]
+  boost_rise_time:
+    type: double
+    default_value: 0.25
+    description: >-
+      variable admittance: time constant of the gain's rise under sustained intent (above
+      the 0.16 s half period of a ringing at the envelope's corner)
+    unit: s
+    loosens: lower
+    validation:
+      bounds<>: [0.05, 5.0]
   max_input_age:
     description: >-
       a wrench older than this (stamp, ROS clock) is rejected; no accepted wrench for this

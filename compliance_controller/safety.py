@@ -195,18 +195,30 @@ def ramp_duration(velocity: np.ndarray) -> float:
 
 
 class RingingMonitor:
-    """The loop ringing: `reversals` successive reversals of an axis' commanded velocity, the
-    velocity beyond `speed_fraction` of its limit on both sides, each one either within
-    `half_period` of the one before, or within `slow_half_period` with a larger swing than
-    the one before (a growing oscillation). A person guiding the arm back and forth reverses
-    it about once a second or less; an unstable loop rings near w_180 (docs/stability.md):
-    3 Hz for a person much stiffer than the envelope's, above 1 Hz (a half period under
-    0.5 s) for loop delays up to 0.2 s, and slower for longer ones, where it grows."""
+    """The loop ringing, told from a person's reversals by what distinguishes them.
+
+    Ringing: `reversals` successive reversals of an axis' commanded velocity, the velocity
+    beyond `speed_fraction` of its limit on both sides, each one either within
+    `half_period` of the one before with a swing not below 1 / `growth` of the one before
+    (fast, and not dying out), or within `slow_half_period` with a swing at least `growth`
+    times the one before (a growing oscillation).
+
+    - Frequency against the loop's crossover: a loop rings at its phase crossover w_180
+      (docs/stability.md), which depends on the delay and the lags only, not on how stiff
+      the person or the grasp is: 2.8 Hz at the envelope's 60 ms and the default 10 Hz
+      low-pass, above 1 Hz (a half period under 0.5 s) for loop delays up to 0.2 s.
+      A person guiding back and forth reverses the arm about once a second or less: in
+      the authors' guiding (complY1, complT1 at the defaults) every half period is 1.3 s
+      or longer.
+    - Growth: slower ringing comes from longer delays, and then it grows, each half cycle's
+      swing a fixed factor larger than the last; a person's swings vary, in complT1 by up
+      to 12 % from one to the next. `growth` 1.25 tells them apart.
+    """
 
     def __init__(self, half_period: float = 0.5, slow_half_period: float = 2.0, reversals: int = 2,
-                 speed_fraction: float = 0.05):
+                 speed_fraction: float = 0.05, growth: float = 1.25):
         self.half_period, self.slow_half_period = half_period, slow_half_period
-        self.reversals, self.speed_fraction = reversals, speed_fraction
+        self.reversals, self.speed_fraction, self.growth = reversals, speed_fraction, growth
         self.reset()
 
     def reset(self):
@@ -222,8 +234,11 @@ class RingingMonitor:
             sign = math.copysign(1.0, velocity[axis])
             if self.sign[axis] != 0.0 and sign != self.sign[axis]:
                 interval = mono - self.last_change[axis]
-                growing = 0.0 < self.last_swing[axis] < self.swing[axis]
-                ringing = interval <= self.half_period or (interval <= self.slow_half_period and growing)
+                last, swing = self.last_swing[axis], self.swing[axis]
+                growing = 0.0 < self.growth * last < swing
+                lasting = swing * self.growth > last      # not dying out
+                ringing = (interval <= self.half_period and lasting) or (
+                    interval <= self.slow_half_period and growing)
                 self.count[axis] = self.count[axis] + 1 if ringing else 1
                 self.last_swing[axis], self.swing[axis] = self.swing[axis], 0.0
             if sign != self.sign[axis]:

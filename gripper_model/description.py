@@ -102,6 +102,16 @@ class ComfortBound:
 
 
 @dataclass(frozen=True)
+class GraspStiffness:
+    """The grasp's own stiffness on the forearm, derived from the simulator's model of the
+    description (gripper_driver/sim/stiffness.py); the compliance controller's stability
+    envelope puts the person in series with it (docs/stability.md)."""
+
+    lateral: float                   # N/m, along gripper X
+    yaw: float                       # N m/rad, about gripper Z (0: the grasp does not hold a twist)
+
+
+@dataclass(frozen=True)
 class Mount:
     """Where the fingers and the flange sit in gripper_link (origin at the grasp centre)."""
 
@@ -127,6 +137,7 @@ class GripperDescription:
     limits: SignalLimits
     mount: Mount
     comfort: ComfortBound | None = None   # None: no grip regulation for this gripper
+    grasp_stiffness: GraspStiffness | None = None   # None: unknown (the person alone bounds the loop)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -288,6 +299,11 @@ def parse_description(data, source: str) -> GripperDescription:
         comfort = ComfortBound(comfort.number('max_finger_force', 0.0, 100.0, unit='N'),
                                comfort.number('max_grip_pwm', 0.0, 1.0))
 
+    grasp = top.sub('grasp_stiffness', optional=True)
+    if grasp is not None:
+        grasp = GraspStiffness(grasp.number('lateral', *STIFFNESS, unit='N/m'),
+                               grasp.number('yaw', 0.0, 1e3, unit='N m/rad'))
+
     mount_fields = top.sub('mount')
     mount = Mount(*(mount_fields.number(key, -1.0, 1.0, unit='m') for key in
                     ('finger_base_x', 'finger_base_z', 'palm_z', 'flange_z')))
@@ -311,5 +327,6 @@ def parse_description(data, source: str) -> GripperDescription:
         measured_joints=tuple(measured),
         limits=limits,
         comfort=comfort,
+        grasp_stiffness=grasp,
         mount=mount,
     )

@@ -92,11 +92,14 @@ class Agreement:
 
 
 def commanded_twist(wrench, stamps_ns) -> np.ndarray:
-    """The controller law with its defaults over a recording: (n, 6) twists in gripper_link
-    (NaN where the estimate is missing: the node would have received no wrench)."""
+    """The controller law with its default constant gains over a recording: (n, 6) twists in
+    gripper_link (NaN where the estimate is missing: the node would have received no wrench).
+    Constant, as the recordings' arm had it: a variable admittance replayed open loop would
+    answer a person who pushed for a constant one."""
     valid = np.isfinite(wrench).all(axis=1)
     twist = np.full((len(wrench), 6), np.nan)
-    twist[valid] = ComplianceLaw(ComplianceParams()).run(wrench[valid], stamps_ns[valid] * 1e-9)
+    law = ComplianceLaw(ComplianceParams(variable_admittance=False))
+    twist[valid] = law.run(wrench[valid], stamps_ns[valid] * 1e-9)
     return twist
 
 

@@ -50,6 +50,14 @@ limits:
 comfort:
   max_finger_force: 10.0
   max_grip_pwm: 0.46
+# The grasp's own stiffness on the median forearm at the closed grasp, derived from the
+# simulator's model of this description (gripper_driver/sim/stiffness.py: springs, servo
+# torque limit, soft tissue, no friction; a 2 N / 0.1 N m push each way). The compliance
+# controller's stability envelope puts the person in series with it, 1.5x stiffer
+# (docs/stability.md).
+grasp_stiffness:
+  lateral: 687.0    # N/m, along X
+  yaw: 1.09         # N m/rad, about Z
 # Where the fingers and the mounting flange sit in gripper_link (origin at the grasp
 # centre, Z out of the palm toward the limb): the URDF (urdf/) and the simulator read them.
 mount:

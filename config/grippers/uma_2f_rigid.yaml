@@ -34,6 +34,11 @@ limits:
   distal: [-0.5, 2.0]       # rad
   current: [-3.0, 3.0]      # A
   pwm: [-1.0, 1.0]          # duty ratio
+# The grasp's own stiffness (gripper_driver/sim/stiffness.py, as for the 4-finger gripper).
+# Both fingers sit at y = 0: no lever about Z, the grasp neither holds nor senses a twist.
+grasp_stiffness:
+  lateral: 1334.0   # N/m, along X
+  yaw: 0.0          # N m/rad
 # Where the fingers and the mounting flange sit in gripper_link (origin at the grasp
 # centre, Z out of the palm toward the limb): the URDF (urdf/) and the simulator read them.
 mount:

@@ -24,12 +24,13 @@ from test.support.rosutil import NodeProcess, TestNode
 
 PARAMS = ComplianceParams()   # the defaults the node runs on
 # A relaxed forearm (lateral endpoint stiffness of a few hundred N/m, some damping), pulled
-# 2 cm sideways (8 N, 0.016 m/s asked) and turned 0.04 rad about the grasp (rotational
-# stiffness k r^2 at the 0.25 m lever: 1 N m, 0.03 rad/s asked).
+# 2 cm sideways (8 N, 0.08 m/s asked) and turned 0.3 rad about the grasp (the grasp's own
+# 1.09 N m/rad in series with the person's k r^2 at the 0.25 m lever: about 1 N m/rad;
+# 0.3 N m, 0.3 rad/s asked).
 LATERAL = PersonAxis(stiffness=400.0, damping=10.0, target=0.02)
-TWIST = PersonAxis(stiffness=25.0, damping=0.2, target=0.04)
+TWIST = PersonAxis(stiffness=1.0, damping=0.02, target=0.3)
 PERIOD = 0.01
-# The yaw reaches at most its target, 0.2 rad, which scales the lateral loop by cos(psi).
+# The yaw reaches at most its target, 0.3 rad, which scales the lateral loop by cos(psi).
 COS_MIN = math.cos(TWIST.target)
 
 

@@ -9,7 +9,7 @@ from compliance_controller.law import ComplianceLaw, ComplianceParams
 DT = 0.01   # the estimator's 100 Hz
 # A step after which the first-order filter has converged to the last bit: its factor
 # 1 - exp(-2 pi f_c dt) is 1.0 exactly once exp(-2 pi f_c dt) < 2**-53 (f_c dt > 5.9).
-CONVERGED = 10.0    # s, f_c dt = 50 at the default 5 Hz
+CONVERGED = 10.0    # s, f_c dt = 100 at the default 10 Hz
 
 
 def test_a_force_of_exactly_the_deadband_commands_nothing_and_one_ulp_beyond_moves():
@@ -40,9 +40,9 @@ def test_the_deadband_judges_the_low_passed_force_not_the_raw_one():
     for k in range(1, first + 3):
         twist = law.step([push, 0.0, 0.0], DT)
         assert (twist[0] != 0.0) == (k >= first), k
-    # a one-sample spike three times the deadband: filtered to 3 d (1 - a) < d, it moves nothing
-    assert 3.0 * (1.0 - a) < 1.0
+    # a one-sample spike twice the deadband: filtered to 2 d (1 - a) < d, it moves nothing
+    assert 2.0 * (1.0 - a) < 1.0
     law = ComplianceLaw(params)
-    assert not np.any(law.step([3.0 * d, 0.0, 0.0], DT))
+    assert not np.any(law.step([2.0 * d, 0.0, 0.0], DT))
     for _ in range(200):
         assert not np.any(law.step([0.0, 0.0, 0.0], DT))

@@ -171,7 +171,8 @@ def probe(controller):
 
 
 def test_starts_disabled_silent_and_refuses_to_arm_under_a_push():
-    params = {'frame_id': 'tool0', 'command_frame_rpy': f'[0.0, 0.0, {math.pi / 2}]'}
+    params = {'frame_id': 'tool0', 'command_frame_rpy': f'[0.0, 0.0, {math.pi / 2}]',
+              'variable_admittance': False}      # the constant law: its commands are K f exactly
     with NodeProcess('compliance_controller.node', params) as proc:
         assert proc.wait_for_output('compliance controller ready'), proc.text()
         with TestNode('fresh_probe') as tn:
@@ -187,7 +188,7 @@ def test_starts_disabled_silent_and_refuses_to_arm_under_a_push():
             replies = probe.replies(stamps)                       # one per wrench, its stamp
             assert all(m.header.frame_id == 'tool0' for m in replies)
             final = vector(replies[-1])
-            # gripper +X is tool0 +Y; after 0.6 s (19 filter time constants) the command is K f
+            # gripper +X is tool0 +Y; after 0.6 s (38 filter time constants) the command is K f
             assert final[:3] == pytest.approx([0.0, PARAMS.gain[0] * 5.0, 0.0], rel=1e-3, abs=1e-9)
             assert final[5] == pytest.approx(PARAMS.gain[2] * 0.6, rel=1e-3)
         assert proc.stop() == 0
@@ -195,7 +196,10 @@ def test_starts_disabled_silent_and_refuses_to_arm_under_a_push():
 
 def test_pushing_plus_x_moves_plus_x_and_an_axis_that_is_off_moves_nothing(probe):
     final = vector(probe.replies(probe.stream(60, fx=10.0))[-1])
-    assert final[0] == pytest.approx(PARAMS.gain[0] * 10.0, rel=1e-3) and not np.any(final[1:])
+    # 0.6 s of a steady push at the defaults: the variable admittance has raised the gain
+    # above K (its rise time is 0.25 s), never beyond boost_max K.
+    assert PARAMS.gain[0] * 10.0 * 1.2 < final[0] <= PARAMS.boost_max * PARAMS.gain[0] * 10.0 + 1e-12
+    assert not np.any(final[1:])
     replies = probe.replies(probe.stream(40, fz=40.0))            # force_z is off
     assert not np.any(vector(replies[-1]))
 
@@ -337,14 +341,15 @@ def test_another_twist_publisher_stops_the_controller(probe):
 
 @pytest.mark.parametrize('name, looser, tighter', [
     ('force_limit', 140.0, 50.0),
-    ('force_x.gain', 0.0021, 0.001),
+    ('force_x.gain', 0.011, 0.005),
     ('force_x.deadband', 0.5, 2.0),
-    ('lowpass_cutoff_hz', 3.0, 10.0),
+    ('lowpass_cutoff_hz', 8.0, 20.0),
     ('max_linear_speed', 0.25, 0.1),
     ('max_linear_accel', 2.0, 0.5),
     ('max_input_age', 0.3, 0.05),
     ('max_travel', 0.5, 0.2),
     ('force_z.enabled', True, False),
+    ('boost_rise_time', 0.1, 0.5),
 ])
 def test_while_enabled_a_loosening_change_is_refused_and_a_tightening_one_accepted(
         controller, name, looser, tighter):
@@ -353,7 +358,7 @@ def test_while_enabled_a_loosening_change_is_refused_and_a_tightening_one_accept
                 'force_x.deadband': PARAMS.deadband[0], 'lowpass_cutoff_hz': PARAMS.lowpass_cutoff_hz,
                 'max_linear_speed': PARAMS.max_linear_speed, 'max_linear_accel': PARAMS.max_linear_accel,
                 'max_input_age': LIMITS.max_input_age, 'max_travel': PARAMS.max_travel,
-                'force_z.enabled': PARAMS.enabled[1]}[name]
+                'force_z.enabled': PARAMS.enabled[1], 'boost_rise_time': PARAMS.boost_rise_time}[name]
     controller.arm()
     try:
         refused = controller.set_parameter(name, looser)
@@ -366,14 +371,16 @@ def test_while_enabled_a_loosening_change_is_refused_and_a_tightening_one_accept
 
 
 def test_a_change_outside_the_stability_envelope_is_refused_even_while_disabled(controller):
-    refused = controller.set_parameter('force_x.gain', 0.0026)     # in range at 50 Hz, not at 5 Hz
-    assert not refused.successful and 'gain margin' in refused.reason
+    refused = controller.set_parameter('force_x.gain', 0.013)      # in range at 50 Hz, not at 10 Hz
+    assert not refused.successful and 'phase margin' in refused.reason and 'grasp' in refused.reason
 
 
 @pytest.mark.parametrize('params, needle', [
     ({'max_linear_speed': 0.5}, 'max_linear_speed'),       # beyond the 0.25 m/s hand-guiding limit
     ({'command_frame_rpy': '[0.0, 1.0]'}, 'command_frame_rpy'),
-    ({'force_x.gain': 0.02}, 'force_x.gain'),              # the old default: outside the envelope
+    ({'force_x.gain': 0.02}, 'force_x.gain'),              # beyond the envelope's highest gain
+    ({'gripper': 'uma_2f_rigid'}, 'in series with a 2001 N/m grasp'),   # its stiffer grasp: <= 0.0068
+    ({'gripper': 'no_such_gripper'}, 'unknown gripper'),
 ])
 def test_a_start_up_configuration_out_of_range_is_a_clear_fatal_error(params, needle):
     with NodeProcess('compliance_controller.node', params) as proc:

@@ -49,12 +49,16 @@ LIMITS = SafetyLimits()
 NO_DEVICE = HandGuiding(require_enabling_device=False)
 
 
+# The constant law (no variable admittance): its commands are K f exactly.
+CONSTANT = ComplianceParams(variable_admittance=False)
+
+
 class Bench:
     """A supervisor fed at 100 Hz; the ROS clock and the monotonic clock advance together
     unless a test steps one of them."""
 
     def __init__(self, params=None, sim_time=False, limits=LIMITS, guiding=None):
-        self.sv = Supervisor(ComplianceLaw(params or ComplianceParams()), limits, FRAME, sim_time, guiding)
+        self.sv = Supervisor(ComplianceLaw(params or CONSTANT), limits, FRAME, sim_time, guiding)
         self.mono = 100.0
         self.ros_ns = EPOCH_NS
         self.stamp_ns = EPOCH_NS
@@ -130,7 +134,7 @@ def test_one_command_per_accepted_wrench_with_its_stamp():
     b = Bench()
     commands = b.running(5.0)
     assert [c.stamp_ns for c in commands[-3:]] == [b.ros_ns - 2 * 10**7, b.ros_ns - 10**7, b.ros_ns]
-    assert twist_of(commands[-1])[0] == pytest.approx(ComplianceParams().gain[0] * 5.0, rel=1e-3)
+    assert twist_of(commands[-1])[0] == pytest.approx(CONSTANT.gain[0] * 5.0, rel=1e-3)
 
 
 @pytest.mark.parametrize('bad, cause', [
@@ -164,12 +168,13 @@ def test_each_rejection_stops_the_arm_with_a_ramp_and_latches(bad, cause):
 
 
 def test_the_stop_ramp_is_bounded_in_deceleration_and_time():
-    # The highest linear speed, and the highest angular speed the gain and torque limits allow.
-    params = ComplianceParams(gain=(0.0027, 0.0027, 0.043), lowpass_cutoff_hz=50.0, max_linear_speed=0.25,
-                              max_angular_speed=1.0, max_travel=1.0, max_travel_angle=math.pi)
+    # The highest speeds the ranges allow (the highest gains reach them).
+    params = ComplianceParams(gain=(0.0134, 0.0134, 7.0), lowpass_cutoff_hz=50.0, max_linear_speed=0.25,
+                              max_angular_speed=1.0, max_angular_accel=10.0, max_travel=1.0,
+                              max_travel_angle=math.pi, variable_admittance=False)
     b = Bench(params, limits=SafetyLimits(force_limit=140.0, torque_limit=6.0))
     b.running(139.0, 0.0, 5.9)
-    assert b.sv.law.velocity[0] == pytest.approx(0.25) and b.sv.law.velocity[2] == pytest.approx(0.043 * 5.9)
+    assert b.sv.law.velocity[0] == pytest.approx(0.25) and b.sv.law.velocity[2] == pytest.approx(1.0)
     commands, times = [], []
     while b.sv.state != LATCHED:
         command = b.tick(0.005)
@@ -251,7 +256,7 @@ def test_the_law_steps_by_receipt_time_not_by_stamps():
     b = Bench()
     b.stream(ENABLE_MIN_ACCEPTED, 0.0)
     assert b.sv.set_enabled(True, b.mono)[0]
-    reference = ComplianceLaw(ComplianceParams())
+    reference = ComplianceLaw(CONSTANT)
     stamp = b.ros_ns
     for k in range(15):
         stamp += 5_000_000
@@ -355,7 +360,7 @@ def test_sim_time_jumping_ahead_at_once_is_a_jump_too():
 
 
 # -- the ringing monitor ----------------------------------------------------------------------
-SPEED_LIMITS = np.array([0.2, 0.2, 0.5])      # ComplianceParams' defaults (vx, vz, wz)
+SPEED_LIMITS = np.array([0.2, 0.2, 0.8])      # ComplianceParams' defaults (vx, vz, wz)
 
 
 def reversals(monitor, period, amplitudes, axis=0, start=0.0):
@@ -387,31 +392,38 @@ def test_a_person_guiding_back_and_forth_once_a_second_is_not_ringing():
 
 
 def test_a_growing_oscillation_slower_than_the_half_period_is_ringing():
-    # 1 s half periods are a person's pace unless each swing is larger than the one before:
-    # the first reversal counts one, the second (growing) is the ringing.
-    assert reversals(RingingMonitor(), 1.0, [0.05, 0.06, 0.07]) == [False, False, True]
+    # 1 s half periods are a person's pace unless each swing is at least 1.25 times the one
+    # before: the first reversal counts one, the second (growing) is the ringing.
+    assert reversals(RingingMonitor(), 1.0, [0.05, 0.065, 0.085]) == [False, False, True]
     assert reversals(RingingMonitor(), 1.0, [0.07, 0.06, 0.05]) == [False, False, False]
+    # A person's swings vary: in the authors' guiding (complT1) by up to 12 % one to the next.
+    assert not any(reversals(RingingMonitor(), 1.0, [0.05, 0.056, 0.05, 0.056, 0.063, 0.056]))
+
+
+def test_a_fast_oscillation_that_dies_out_is_not_ringing():
+    # Each swing 0.7 of the last (a loop with margin, after a jolt): no alarm.
+    assert not any(reversals(RingingMonitor(), 0.25, [0.1 * 0.7 ** k for k in range(6)]))
 
 
 def test_a_ringing_loop_halves_the_gains_once_then_a_second_ringing_stops_it():
-    # 15 N alternating every quarter second: 0.03 m/s, and 0.015 m/s at half the gain, both
-    # beyond 5 % of the 0.2 m/s limit.
+    # 10 N alternating every quarter second: 0.1 m/s (reversed within 0.2 s at 1 m/s^2), and
+    # 0.05 m/s at half the gain, both beyond 5 % of the 0.2 m/s limit.
     b = Bench()
-    b.running(15.0)
-    gain = ComplianceParams().gain[0]
+    b.running(10.0)
+    gain = CONSTANT.gain[0]
     law = b.sv.law
 
     def swing(fx):
         """Hold fx for a quarter second (25 wrenches): the filtered force follows it."""
         return b.stream(25, fx)
 
-    swing(-15.0)                                # the first reversal, 0.5 s after the start
+    swing(-10.0)                                # the first reversal, 0.5 s after the start
     assert law.gain_scale == 1.0
-    swing(15.0)                                 # a second one a quarter second later: ringing
+    swing(10.0)                                 # a second one a quarter second later: ringing
     assert law.gain_scale == 0.5 and b.sv.state == RUNNING
     assert ('ringing', 'the loop rings: gains lowered to 50% until the next enable') in b.sv.events
-    assert law.velocity[0] == pytest.approx(0.5 * gain * 15.0, rel=1e-2)
-    commands = swing(-15.0) + swing(15.0)
+    assert law.velocity[0] == pytest.approx(0.5 * gain * 10.0, rel=1e-2)
+    commands = swing(-10.0) + swing(10.0)
     assert b.sv.state == STOPPING and b.sv.stop_reason == OSCILLATION
     assert b.sv.faults[OSCILLATION] == 1
     stop = next(c for c in commands if c.reason == OSCILLATION)

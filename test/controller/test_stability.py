@@ -2,68 +2,109 @@
 closed loop over the envelope's grid, through the supervisor and the law.
 
 The grid: a person of lateral stiffness 0.3-5 kN/m (and k r^2 about the grasp's Z), with and
-without damping, loop delays 0-50 ms, at the defaults. Outside it (a stiffer person, a
-longer delay) the loop rings: the supervisor's ringing monitor halves the gains, and stops
-the arm if it goes on ringing; far outside, the oscillation doubles each half cycle and the
-force limit stops it first.
+without damping, in series with the default gripper's grasp (its model's stiffness, and 1.5x
+that), loop delays 0-60 ms (the chain's own 10 ms and 50 ms beyond), at the defaults.
+Outside it (a stiffer loop, a longer delay) the loop rings: the supervisor's ringing monitor
+halves the gains, and stops the arm if it goes on ringing; far outside, the oscillation
+grows so fast that the force limit stops it first.
 
-The grid runs on the simulated Panda (test.support.arm_loop: arm_sim's MuJoCo arm behind its
-Servo-like interface, with its joint controllers' lag and its give under the person's force);
-the runs outside the envelope, which test the supervisor against the linear model's margins,
-on the kinematic integrator the analysis assumes."""
+The grid runs on the kinematic integrator the analysis assumes, the grasp's spring in series
+with the person exactly, and on the simulated Panda (test.support.arm_loop: arm_sim's MuJoCo
+arm behind its Servo-like interface, with its joint controllers' lag and its give under the
+person's force), whose person holds the grasp directly: there the person and the grasp are
+one spring-damper, the series impedance to first order in s (k_s, b (k_g / (k + k_g))^2). The
+runs outside the envelope, which test the supervisor against the linear model's margins, are
+on the kinematic integrator."""
 import math
 
 import numpy as np
 import pytest
 
 from compliance_controller import stability as st
-from compliance_controller.law import SPEC, ComplianceLaw, ComplianceParams
+from compliance_controller.law import DEFAULT_GRASP, SPEC, ComplianceLaw, ComplianceParams
 from compliance_controller.safety import FORCE_LIMIT, LATCHED, OSCILLATION, RUNNING, SafetyLimits, Supervisor
 from test.support.arm_loop import PandaPersonLoop
 from test.support.closed_loop import ArmPersonLoop, PersonAxis, run_supervised
 
 DEFAULTS = ComplianceParams()
 STIFFNESSES = (300.0, 1000.0, 3000.0, 5000.0)
-DELAYS = (0.0, 0.02, 0.05)
+TICK = 0.005                 # the harness acts one tick after the command: part of the delay
+DELAYS = (0.0, 0.02, st.DELAY_MAX - TICK)
 START_FORCE = 20.0     # [N] the person's first pull: a third of the force limit
-START_TORQUE = 1.0     # [N m]
+START_TORQUE = 0.5     # [N m]
 
 
-def test_the_margins_fall_toward_the_envelope_corner_and_the_defaults_keep_two_there():
-    for axis, gain in (('force_x', DEFAULTS.gain[0]), ('torque_z', DEFAULTS.gain[2])):
-        loop = st.Loop(gain, DEFAULTS.lowpass_cutoff_hz)
-        torque = axis.startswith('torque')
-        scale = st.LEVER ** 2 if torque else 1.0
-        margins = {(k, d, b): st.gain_margin(loop, k * scale, d, b * scale)
-                   for k in STIFFNESSES for d in DELAYS for b in (0.0, 25.0, st.DAMPING_MAX)}
-        worst = min(margins, key=margins.get)
-        assert worst == (st.STIFFNESS_MAX, st.DELAY_MAX, 0.0)
-        assert margins[worst] == pytest.approx(st.envelope_margin(loop, torque))
-        assert margins[worst] >= st.GAIN_MARGIN
-        assert st.phase_margin(loop, st.envelope_stiffness(torque), st.DELAY_MAX) > math.radians(40)
+def test_the_loop_is_never_stiffer_than_the_grasp():
+    assert st.series(5000.0, 1030.5) == pytest.approx(5000.0 * 1030.5 / 6030.5)
+    assert st.series(1e9, 1030.5) < 1030.5 and st.series(300.0, math.inf) == 300.0
+    assert st.envelope_stiffness(False, DEFAULT_GRASP) == pytest.approx(
+        st.series(st.STIFFNESS_MAX, 1.5 * DEFAULT_GRASP[0]))
+    assert st.envelope_stiffness(True, DEFAULT_GRASP) == pytest.approx(
+        st.series(st.STIFFNESS_MAX * st.LEVER ** 2, 1.5 * DEFAULT_GRASP[1]))
+
+
+@pytest.mark.parametrize('axis', ('force_x', 'torque_z'))
+def test_the_margins_fall_toward_the_envelope_corner_and_the_defaults_keep_both_there(axis):
+    i = 0 if axis == 'force_x' else 2
+    loop = st.Loop(DEFAULTS.gain[i], DEFAULTS.lowpass_cutoff_hz)
+    torque = axis.startswith('torque')
+    scale = st.LEVER ** 2 if torque else 1.0
+    grasps = [g * DEFAULT_GRASP[1 if torque else 0] for g in (1.0, st.GRASP_UNCERTAINTY)]
+    grid = [(k, d, b, g) for k in STIFFNESSES for d in (0.0, 0.03, st.DELAY_MAX)
+            for b in (0.0, 25.0, st.DAMPING_MAX) for g in grasps]
+    gains = {c: st.gain_margin(loop, c[0] * scale, c[1], c[2] * scale, grasp=c[3]) for c in grid}
+    phases = {c: st.phase_margin(loop, c[0] * scale, c[1], c[2] * scale, grasp=c[3]) for c in grid}
+    corner = (st.STIFFNESS_MAX, st.DELAY_MAX, 0.0, grasps[1])
+    assert min(gains, key=gains.get) == corner and min(phases, key=phases.get) == corner
+    margin, phase = st.envelope_margins(loop, torque, DEFAULT_GRASP)
+    assert gains[corner] == pytest.approx(margin) and phases[corner] == pytest.approx(phase)
+    assert margin >= st.GAIN_MARGIN and phase >= st.PHASE_MARGIN
 
 
 def test_the_gain_margin_is_where_the_loop_really_goes_unstable():
-    # At GM = 1 exactly the Nyquist plot passes through -1: |G| = 1 with phase -pi.
-    loop = st.Loop(st.max_gain(5.0, 0.0, False, margin=1.0), 5.0)
+    # w_180 does not depend on K: at K x GM the Nyquist plot passes through -1.
+    loop = st.Loop(DEFAULTS.gain[0], DEFAULTS.lowpass_cutoff_hz)
+    stiffness, grasp = st.STIFFNESS_MAX, 1.5 * DEFAULT_GRASP[0]
+    margin = st.gain_margin(loop, stiffness, st.DELAY_MAX, grasp=grasp)
+    edge = st.Loop(DEFAULTS.gain[0] * margin, DEFAULTS.lowpass_cutoff_hz)
     tau = st.effective_delay(st.DELAY_MAX)
-    w = st.phase_crossover(loop, st.STIFFNESS_MAX, tau)
-    g = st.loop_response(loop, st.STIFFNESS_MAX, tau, w)
-    assert g == pytest.approx(-1.0 + 0j, abs=1e-6)
+    w = st.phase_crossover(edge, stiffness, tau, grasp=grasp)
+    assert st.loop_response(edge, stiffness, tau, w, grasp=grasp) == pytest.approx(-1.0 + 0j, abs=1e-6)
+
+
+def test_the_phase_margin_is_measured_where_the_loop_gain_is_one():
+    loop = st.Loop(DEFAULTS.gain[0], DEFAULTS.lowpass_cutoff_hz)
+    tau = st.effective_delay(st.DELAY_MAX)
+    w = st.gain_crossover(loop, 857.0, tau)
+    g = st.loop_response(loop, 857.0, tau, w)
+    assert abs(g) == pytest.approx(1.0, abs=1e-9)
+    assert st.phase_margin(loop, 857.0, st.DELAY_MAX) == pytest.approx(math.pi + np.angle(g))
 
 
 def test_the_gain_ranges_are_the_envelope_s_highest_gains():
     force, torque = SPEC['force_x.gain'].bounds[1], SPEC['torque_z.gain'].bounds[1]
-    assert force <= st.max_gain(50.0, 0.0, False) < force * 1.01
-    assert torque <= st.max_gain(50.0, 0.0, True) < torque * 1.01
+    assert force <= st.max_gain(50.0, 0.0, False, DEFAULT_GRASP) < force * 1.01
+    assert torque <= st.max_gain(50.0, 0.0, True, DEFAULT_GRASP) < torque * 1.02
 
 
-def the_run(stiffness, damping, delay, duration, params=DEFAULTS, limits=None):
-    lateral = PersonAxis(stiffness, damping, START_FORCE / stiffness)
+def in_series(stiffness, damping, grasp, start):
+    """The person in series with the grasp: the kinematic loop's exact one, the Panda's
+    first-order equivalent (its person holds the grasp directly)."""
+    series = st.series(stiffness, grasp)
+    exact = PersonAxis(stiffness, damping, start / series, grasp)
+    equivalent = PersonAxis(series, damping * (grasp / (stiffness + grasp)) ** 2, start / series)
+    return exact, equivalent
+
+
+def the_run(stiffness, damping, delay, duration, grasp_factor, arm='kinematic', params=DEFAULTS):
     k_r, b_r = stiffness * st.LEVER ** 2, damping * st.LEVER ** 2
-    twist = PersonAxis(k_r, b_r, START_TORQUE / k_r)
-    supervisor = Supervisor(ComplianceLaw(params), limits or SafetyLimits())
-    return run_supervised(supervisor, PandaPersonLoop(lateral, twist), duration, delay)
+    grasp = [grasp_factor * g for g in DEFAULT_GRASP]
+    lateral = in_series(stiffness, damping, grasp[0], START_FORCE)
+    twist = in_series(k_r, b_r, grasp[1], START_TORQUE)
+    loop = (ArmPersonLoop(lateral[0], twist[0]) if arm == 'kinematic'
+            else PandaPersonLoop(lateral[1], twist[1]))
+    supervisor = Supervisor(ComplianceLaw(params), SafetyLimits())
+    return run_supervised(supervisor, loop, duration, delay)
 
 
 def reversals(velocity, threshold):
@@ -72,50 +113,60 @@ def reversals(velocity, threshold):
     return int(np.count_nonzero(np.diff(signs)))
 
 
+@pytest.mark.parametrize('arm, grasp_factor', [('kinematic', 1.0), ('kinematic', st.GRASP_UNCERTAINTY),
+                                               ('panda', st.GRASP_UNCERTAINTY)])
 @pytest.mark.parametrize('stiffness', STIFFNESSES)
 @pytest.mark.parametrize('delay', DELAYS)
 @pytest.mark.parametrize('damping', (0.0, st.DAMPING_MAX))
-def test_no_sustained_oscillation_over_the_grid_at_the_defaults(stiffness, damping, delay):
-    # The slowest corner, 300 N/m: tau = 1 / (K k) = 1.7 s, inside the deadband after
-    # tau ln(20 N / 0.75 N) = 5.5 s; the run goes on to 9 s.
-    run = the_run(stiffness, damping, delay, duration=9.0)
+def test_no_sustained_oscillation_over_the_grid_at_the_defaults(stiffness, damping, delay, arm, grasp_factor):
+    # The slowest corner, the torque axis of a relaxed forearm in the model's grasp:
+    # k_s = 1.03 N m/rad, tau = 1 / (K k_s) = 1.0 s, inside the release threshold after
+    # tau ln(0.5 / 0.05) = 2.3 s; the run goes on to 6 s.
+    run = the_run(stiffness, damping, delay, duration=6.0, grasp_factor=grasp_factor, arm=arm)
     assert all(state == RUNNING for state in run.states)          # no stop, no ringing
     assert np.all(run.gain_scales == 1.0)
-    late = run.times > 6.5
+    late = run.times > 4.0
     assert np.all(np.abs(run.wrenches[late, 0]) <= DEFAULTS.deadband[0])
     assert np.all(np.abs(run.wrenches[late, 2]) <= DEFAULTS.deadband[2])
     assert np.all(run.twists[late] == 0.0)                        # settled: nothing moves
-    # At most one overshoot per axis on the way (a damped loop), not a train of them.
-    assert reversals(run.twists[:, 0], 0.002) <= 1
-    assert reversals(run.twists[:, 5], 0.005) <= 1
+    # At most one overshoot per axis on the way (a damped loop: 45 degrees of phase), not a
+    # train of them.
+    assert reversals(run.twists[:, 0], 0.01) <= 1
+    assert reversals(run.twists[:, 5], 0.04) <= 1
 
 
-def outside(stiffness, delay, start_force):
-    lateral = PersonAxis(stiffness, 0.0, start_force / stiffness)
-    k_r = stiffness * st.LEVER ** 2
-    twist = PersonAxis(k_r, 0.0, 0.01 * start_force / k_r)
+def outside(stiffness, delay, start_force, torque=False):
+    """A loop stiffer than the envelope's (a person in a grasp far stiffer than the model's:
+    the stiffness is the loop's) on one axis, the other at rest."""
+    if torque:
+        lateral, twist = PersonAxis(1000.0, 0.0, 0.0), PersonAxis(stiffness, 0.0, start_force / stiffness)
+    else:
+        lateral, twist = PersonAxis(stiffness, 0.0, start_force / stiffness), PersonAxis(1.0, 0.0, 0.0)
     supervisor = Supervisor(ComplianceLaw(DEFAULTS), SafetyLimits())
     return supervisor, run_supervised(supervisor, ArmPersonLoop(lateral, twist), 15.0, delay)
 
 
-@pytest.mark.parametrize('stiffness, delay, start_force', [
-    (15000.0, 0.05, 20.0),     # margin 0.73: rings at 3 Hz; halved, 1.46: settles
-    (3000.0, 0.30, 20.0),      # margin 0.79 with a 0.3 s delay: rings slowly (0.7 Hz) and grows
+@pytest.mark.parametrize('stiffness, delay, start_force, torque', [
+    (3000.0, 0.05, 20.0, False),   # margin 0.73: rings at 3.3 Hz; halved, 1.46: settles
+    (600.0, 0.30, 5.0, False),     # margin 0.81 with a 0.3 s delay: rings slowly (0.7 Hz) and grows
+    (30.0, 0.05, 1.0, True),       # about Z: 18 x the envelope's stiffest loop, margin 0.73
 ])
 def test_outside_the_envelope_the_ringing_monitor_halves_the_gains_and_the_loop_settles(
-        stiffness, delay, start_force):
-    supervisor, run = outside(stiffness, delay, start_force)
-    assert st.gain_margin(st.Loop(DEFAULTS.gain[0], DEFAULTS.lowpass_cutoff_hz), stiffness, delay) < 1.0
+        stiffness, delay, start_force, torque):
+    supervisor, run = outside(stiffness, delay, start_force, torque)
+    i = 2 if torque else 0
+    loop = st.Loop(DEFAULTS.gain[i], DEFAULTS.lowpass_cutoff_hz)
+    assert st.gain_margin(loop, stiffness, delay + TICK) < 1.0
     assert run.gain_scales[-1] == 0.5 and supervisor.faults.total() == 0
     assert np.all(np.abs(run.wrenches[:, 0]) < SafetyLimits().force_limit)
+    assert np.all(np.abs(run.wrenches[:, 2]) < SafetyLimits().torque_limit)
     late = run.times > 12.0
-    assert np.all(np.abs(run.wrenches[late, 0]) <= DEFAULTS.deadband[0]) and np.all(run.twists[late] == 0.0)
+    assert np.all(np.abs(run.wrenches[late, i]) <= DEFAULTS.deadband[i]) and np.all(run.twists[late] == 0.0)
 
 
 def test_outside_the_envelope_a_ringing_that_goes_on_after_halving_stops_the_arm():
-    # Margin 0.55, halved 1.1: barely stable in the linear model; the acceleration limit's lag
-    # and the harness's extra tick of delay keep it ringing.
-    supervisor, run = outside(8000.0, 0.15, 5.0)
+    # Margin 0.45, halved 0.9: still unstable.
+    supervisor, run = outside(2000.0, 0.15, 3.0)
     lowered = int(np.argmax(run.gain_scales < 1.0))
     assert supervisor.stop_reason == OSCILLATION and supervisor.faults.total() == 1
     stopped = run.states.index(LATCHED)
@@ -126,13 +177,16 @@ def test_outside_the_envelope_a_ringing_that_goes_on_after_halving_stops_the_arm
 
 
 def test_far_outside_the_envelope_the_force_limit_is_the_backstop():
-    supervisor, run = outside(25000.0, 0.05, 20.0)  # margin 0.44: doubles every half cycle
+    supervisor, run = outside(6000.0, 0.05, 20.0)  # margin 0.37: grows by half each half cycle
     assert supervisor.stop_reason == FORCE_LIMIT and run.states[-1] == LATCHED
     assert np.all(run.twists[run.states.index(LATCHED) + 5 + 1:] == 0.0)   # after the 50 ms in flight
 
 
-def test_the_issue_s_ringing_configurations_are_now_refused():
+def test_parameters_outside_the_envelope_are_refused_with_the_reason():
+    with pytest.raises(ValueError, match='phase margin'):
+        ComplianceParams(gain=(0.0125, 0.002, 1.0))             # above 0.0115 at 10 Hz
     with pytest.raises(ValueError, match='gain'):
-        ComplianceParams(gain=(0.02, 0.02, 0.5))                  # the old defaults
-    with pytest.raises(ValueError, match='gain'):
-        ComplianceParams(gain=(0.05, 0.02, 0.5), lowpass_cutoff_hz=0.5)
+        ComplianceParams(gain=(0.010, 0.002, 1.0), lowpass_cutoff_hz=2.0)   # 2 Hz allows 0.0072
+    with pytest.raises(ValueError, match='grasp'):
+        ComplianceParams(grasp_stiffness=(1500.0, 1.09))       # a grasp twice as stiff: 0.0085
+    ComplianceParams(gain=(0.0115, 0.002, 6.0))                # the envelope's edge at 10 Hz

@@ -11,6 +11,12 @@ gripper, with a spring-damper arm of their own toward a target: laterally (world
 and is compliant along their forearm (gripper Y, which the gripper cannot observe). In the
 gripper frame, rotated by the yaw psi, the lateral force is f_x = F cos(psi); f_z = 0.
 
+With a grasp of its own (`PersonAxis.grasp`, N/m or N m/rad, docs/stability.md) the fingers
+hold the forearm with that spring, in series with the person: the (massless) forearm sits
+at y where the grasp's pull k_g (y - x) balances the person's k (x_t - y) - b dy/dt (an
+exact exponential step for b > 0), and the gripper feels F = k_g (y - x). Without one
+(math.inf) the forearm moves with the gripper, y = x, as in the derivation below.
+
 Why the loop settles, and how fast (derivation of the test's bounds)
 --------------------------------------------------------------------
 With the law's admittance v = K f (virtual mass 0) and the lateral error e = x_t - x: the
@@ -51,7 +57,7 @@ no longer subtracts b cos^2(psi) dx/dt, so the force comes back up to at most
     f_rest <= f_s (1 + K b) < r d (1 + K b),
 
 which is inside the deadband d, so the arm does not restart, when K b < 1/r - 1 (K b < 1
-for r = 0.5; the test's person has K b = 0.2 and K_r b_r = 0.1). At rest the measured force
+for r = 0.5; the test's person has K b = 0.1 and K_r b_r = 0.02). At rest the measured force
 is the spring's, k e cos(psi), so the final tracking error is
 
     |e_final| < r d (1 + K b) / (k cos(psi_max))    (tracking_error_bound())
@@ -79,6 +85,16 @@ class PersonAxis:
     stiffness: float
     damping: float
     target: float
+    grasp: float = math.inf
+
+    def forearm(self, arm: float, forearm: float, target: float, dt: float) -> float:
+        """Where the forearm is after dt with the arm at `arm` (the grasp in series)."""
+        if math.isinf(self.grasp):
+            return arm
+        rest = (self.stiffness * target + self.grasp * arm) / (self.stiffness + self.grasp)
+        if self.damping <= 0.0:
+            return rest
+        return rest + (forearm - rest) * math.exp(-(self.stiffness + self.grasp) * dt / self.damping)
 
 
 @dataclass
@@ -92,6 +108,9 @@ class ArmPersonLoop:
     def __post_init__(self):
         self.pose = np.zeros(4)          # x, y, z [m], yaw [rad]
         self.rate = np.zeros(4)          # their time derivatives
+        self.forearm = np.zeros(2)       # the forearm's lateral position and yaw in the grasp's series
+        self.forearm_rate = np.zeros(2)
+        self.targets = np.array([self.lateral.target, self.twist_axis.target])
 
     def step(self, twist, dt: float):
         """Hold the twist [vx, vy, vz, wx, wy, wz] (gripper frame) for dt seconds."""
@@ -100,14 +119,23 @@ class ArmPersonLoop:
         vx, vy, vz = twist[:3]
         self.rate = np.array([c * vx - s * vy, s * vx + c * vy, vz, twist[5]])
         self.pose = self.pose + self.rate * dt
+        before = self.forearm.copy()
+        self.forearm = np.array([
+            person.forearm(arm, forearm, target, dt) for person, arm, forearm, target in
+            zip((self.lateral, self.twist_axis), self.pose[[0, 3]], before, self.targets)])
+        self.forearm_rate = (self.forearm - before) / dt if dt > 0 else np.zeros(2)
+
+    def _axis_force(self, i: int, person: PersonAxis) -> float:
+        arm = self.pose[(0, 3)[i]]
+        if math.isinf(person.grasp):
+            return person.stiffness * (self.targets[i] - arm) - person.damping * self.rate[(0, 3)[i]]
+        return person.grasp * (self.forearm[i] - arm)
 
     def world_force(self) -> float:
-        person = self.lateral
-        return person.stiffness * (person.target - self.pose[0]) - person.damping * self.rate[0]
+        return self._axis_force(0, self.lateral)
 
     def torque(self) -> float:
-        return (self.twist_axis.stiffness * (self.twist_axis.target - self.pose[3])
-                - self.twist_axis.damping * self.rate[3])
+        return self._axis_force(1, self.twist_axis)
 
     def wrench(self) -> np.ndarray:
         """The person's wrench on the gripper, gripper frame [Fx, Fz, Tz]."""
@@ -115,7 +143,7 @@ class ArmPersonLoop:
 
     def errors(self) -> np.ndarray:
         """Tracking errors [m, rad]: target minus pose, lateral and yaw."""
-        return np.array([self.lateral.target - self.pose[0], self.twist_axis.target - self.pose[3]])
+        return self.targets - self.pose[[0, 3]]
 
 
 def time_constant(gain: float, person: PersonAxis, cos2_min: float = 1.0) -> float:
@@ -164,13 +192,15 @@ class LoopRun:
 
 
 def run_supervised(supervisor, loop: ArmPersonLoop, duration: float, delay: float,
-                   period: float = 0.01, tick: float = 0.005) -> LoopRun:
+                   period: float = 0.01, tick: float = 0.005, person=None) -> LoopRun:
     """The supervisor (and its law) in the loop with the arm and person, in simulated time:
     a wrench sample every `period`, the supervisor's tick every `tick`, and the arm acting on
     each twist `delay` after it was sent (the transport delay; a multiple of `tick`), holding
     it until the next. The supervisor is armed first, as a person would: five samples at
     rest, then ~/enable, the enabling device held throughout. Exact and repeatable: both
-    clocks are the simulation's."""
+    clocks are the simulation's. `person(loop, t)`, if given, runs before each tick's step
+    (t from the enable [s]): it may move the targets (`loop.targets`) or change the person
+    (`loop.lateral`, `loop.twist_axis`)."""
     from compliance_controller.safety import ENABLE_MIN_ACCEPTED, RUNNING
     mono = 0.0
     for _ in range(ENABLE_MIN_ACCEPTED):
@@ -191,6 +221,8 @@ def run_supervised(supervisor, loop: ArmPersonLoop, duration: float, delay: floa
         mono = start + (k + 1) * tick
         ros_ns = EPOCH_NS + int(round(mono * 1e9))
         acting = queue.pop(0)
+        if person is not None:
+            person(loop, k * tick)
         loop.step(acting, tick)
         command = None
         if k % per_sample == 0:

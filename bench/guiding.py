@@ -1,0 +1,406 @@
+"""Guiding: how readily the arm follows a person, and that it never rings.
+
+1. The authors' guiding, live. complY1 and complT1 (bags/real) hold the authors' own
+   estimate (`baseline/interaction_wrench`) and their arm's motion (`/arm/ee_pose`) under
+   their active compliance. The estimate is published at its recorded pace (100 Hz,
+   stamped now) to a compliance_controller node in its own process at its defaults; its
+   twist_cmd, matched back to the samples by stamp, is set against the arm's recorded
+   velocity (phri_tools.arm_motion) on the axis each recording exercises: the 95th
+   percentile of |v| and the median |v| / |F| where |F| > 3 N (|T| > 0.2 N m). The node's log
+   says whether the ringing monitor lowered the gains or stopped the arm (it must not: a
+   person was guiding). The same replay through the core offline gives the same commands.
+2. Tasks in closed loop (test/support/closed_loop.py: the supervisor and the law in
+   simulated time, the arm integrating each twist after the loop's delay, a person's spring
+   and damper in series with the grasp's own, a reaction delay before they start): 0.2 m
+   sideways in 2 s along a minimum-jerk path, 45 degrees about Z in 2 s, a hold (the
+   person keeps the forearm still; the estimator's noise on the wrench), a let-go (0.1 m in
+   1 s, then the person lets go of the forearm), each with the person (0.3-5 kN/m, 0-50
+   N s/m), the grasp (its model's to 1.5x) and the delay (the chain's 10 ms and 0-50 ms
+   more) drawn over the envelope. Per controller: the person's effort (RMS and peak force
+   or torque), path error (the arm against the person's own path), settling time,
+   overshoot, velocity reversals, ringing alarms and stops.
+3. arm_sim: the physics arm (arm_sim/, issue 26) once it exists; `arm_sim_rows` is the hook.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from compliance_controller import stability as st
+from compliance_controller.law import DEFAULT_GRASP, ComplianceLaw, ComplianceParams
+from compliance_controller.safety import ENABLE_MIN_ACCEPTED, SafetyLimits, Supervisor
+from phri_tools.arm_motion import arm_motion
+from phri_tools.bagio import header_stamp_ns, read_topics
+from test.support.closed_loop import EPOCH_NS, ArmPersonLoop, PersonAxis, run_supervised
+
+from .common import REPO, write_timed_results
+
+BASELINE = '/gripper/baseline/interaction_wrench'
+RECORDINGS = (('complY1', 0, 0, 'force_x', 3.0, 'm/s', 'N'), ('complT1', 2, 5, 'torque_z', 0.2, 'rad/s', 'N m'))
+PERIOD = 0.01
+TICK = 0.005
+
+# The controllers compared (the rows). The authors': their admittance as their arm had it
+# (bench part 1: median |v|/|F| 0.0099 m/s/N, |w|/|T| 0.99 rad/s/(N m)), constant; today's:
+# the defaults before issue 24 (0.002 m/s/N, 0.03 rad/s/(N m), 5 Hz, 0.5 rad/s, 2 rad/s^2,
+# 45 degrees of travel).
+NEW = ComplianceParams()
+CONTROLLERS = {
+    "authors' constant gain": replace(NEW, gain=(0.0099, 0.0099, 0.99), variable_admittance=False),
+    'defaults before (0.002, 0.03)': replace(NEW, gain=(0.002, 0.002, 0.03), lowpass_cutoff_hz=5.0,
+                                            max_angular_speed=0.5, max_angular_accel=2.0,
+                                            max_travel_angle=math.pi / 4, variable_admittance=False),
+    'new defaults, constant': replace(NEW, variable_admittance=False),
+    'new defaults, variable admittance': NEW,
+}
+
+
+# 1. The authors' guiding, through the live node ---------------------------------------------
+def recording(name: str):
+    path = REPO / 'bags' / 'real' / name
+    _, rows = read_topics(path, lambda topic, _: topic == BASELINE)
+    messages = rows[BASELINE]
+    stamps = np.array([header_stamp_ns(m) for _, m in messages], dtype=np.int64)
+    wrench = np.array([[m.wrench.force.x, m.wrench.force.z, m.wrench.torque.z] for _, m in messages])
+    valid = np.isfinite(wrench).all(axis=1)
+    return stamps[valid], wrench[valid], arm_motion(path)
+
+
+def start_controller(log_path, constant: bool) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(REPO), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
+    os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
+    log = open(log_path, 'w')
+    return subprocess.Popen([sys.executable, '-m', 'compliance_controller.node', '--ros-args',
+                             '-r', '__ns:=/gripper', '-p', 'require_enabling_device:=false',
+                             '-p', f'variable_admittance:={"false" if constant else "true"}'],
+                            cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT)
+
+
+def replay_live(wrenches: np.ndarray, log_path, constant: bool) -> tuple[np.ndarray, str]:
+    """Publish the wrenches at 100 Hz to a live node: (n, 6) twists by sample (NaN where none
+    came back), and the node's log."""
+    import rclpy
+    from geometry_msgs.msg import TwistStamped, WrenchStamped
+    from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import SetBool
+
+    from compliance_controller.node import twist_vector
+    from msg_conventions import names
+    from msg_conventions.ros import contract_qos, ns_to_stamp, stamp_to_ns, wrench_msg
+
+    proc = start_controller(log_path, constant)
+    rclpy.init()
+    node = rclpy.create_node('guiding_bench', namespace='/gripper')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    index_of: dict[int, int] = {}
+    twists = np.full((len(wrenches), 6), np.nan)
+
+    def on_twist(msg):
+        i = index_of.get(stamp_to_ns(msg.header.stamp))
+        if i is not None:
+            twists[i] = twist_vector(msg)
+    publisher = node.create_publisher(WrenchStamped, names.INTERACTION_WRENCH, contract_qos())
+    node.create_subscription(TwistStamped, names.TWIST_CMD, on_twist, contract_qos())
+    try:
+        client = node.create_client(SetBool, 'compliance_controller/enable')
+        if not client.wait_for_service(timeout_sec=30.0):
+            raise RuntimeError('compliance_controller did not come up')
+        while publisher.get_subscription_count() == 0:
+            time.sleep(0.01)
+        for _ in range(200):       # arms once it accepts a quiet stream
+            publisher.publish(wrench_msg(ns_to_stamp(time.time_ns()), names.DEFAULT_FRAME, 0.0, 0.0, 0.0))
+            time.sleep(PERIOD)
+            future = client.call_async(SetBool.Request(data=True))
+            while not future.done():
+                time.sleep(0.001)
+            if future.result().success:
+                break
+        else:
+            raise RuntimeError(f'the controller would not enable: {future.result().message}')
+        next_tick = time.perf_counter()
+        for i, (fx, fz, tz) in enumerate(wrenches):
+            stamp = time.time_ns()
+            index_of[stamp] = i
+            publisher.publish(wrench_msg(ns_to_stamp(stamp), names.DEFAULT_FRAME, fx, fz, tz))
+            next_tick += PERIOD
+            time.sleep(max(0.0, next_tick - time.perf_counter()))
+        time.sleep(0.05)
+        # disabled before the stream ends: the input timeout that would follow is no fault of the run
+        future = client.call_async(SetBool.Request(data=False))
+        while not future.done():
+            time.sleep(0.001)
+        time.sleep(0.5)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        proc.terminate()
+        proc.wait(10)
+    return twists, log_path.read_text()
+
+
+def replay_core(wrenches: np.ndarray, params: ComplianceParams) -> tuple[np.ndarray, Supervisor]:
+    """The same stream through the supervisor in simulated time, 100 Hz."""
+    supervisor = Supervisor(ComplianceLaw(params))
+    mono = 0.0
+    for _ in range(ENABLE_MIN_ACCEPTED):
+        mono += PERIOD
+        ns = EPOCH_NS + int(round(mono * 1e9))
+        supervisor.on_wrench((0, 0, 0), (0, 0, 0), supervisor.wrench_frame, ns, b'bench', ns, mono)
+    assert supervisor.set_enabled(True, mono)[0]
+    twists = np.full((len(wrenches), 6), np.nan)
+    for i, (fx, fz, tz) in enumerate(wrenches):
+        mono += PERIOD
+        ns = EPOCH_NS + int(round(mono * 1e9))
+        command = supervisor.on_wrench((fx, 0.0, fz), (0.0, 0.0, tz), supervisor.wrench_frame, ns,
+                                       b'bench', ns, mono)
+        if command is not None:
+            twists[i] = command.twist
+    return twists, supervisor
+
+
+@dataclass
+class Following:
+    p95_command: float
+    p95_arm: float
+    admittance_command: float
+    admittance_arm: float
+    other_axis_p95: float
+
+
+def following(twists, stamps, wrench, motion, axis, column, threshold) -> Following:
+    linear, angular = motion.at(stamps)
+    arm = (angular[:, 2] if column == 5 else linear[:, 0])
+    both = np.isfinite(arm) & np.isfinite(twists[:, column])
+    command, arm, force = twists[both, column], arm[both], wrench[both, axis]
+    pushing = np.abs(force) > threshold
+    other = twists[both, 5 if column == 0 else 0]
+    return Following(float(np.percentile(np.abs(command), 95)), float(np.percentile(np.abs(arm), 95)),
+                     float(np.median(np.abs(command[pushing]) / np.abs(force[pushing]))),
+                     float(np.median(np.abs(arm[pushing]) / np.abs(force[pushing]))),
+                     float(np.percentile(np.abs(other), 95)))
+
+
+def part_one(log_dir) -> list[str]:
+    lines = ['## 1. The authors\' guiding through the live controller', '',
+             'Their estimate published at 100 Hz to a `compliance_controller` node in its own process '
+             '(its defaults; and with `variable_admittance:=false`, the constant gains, as the person in '
+             'the recording had them: replayed open loop, a boosted gain answers a push made for a '
+             'constant one, so it runs faster than the arm did); its commands against their arm\'s '
+             'recorded velocity on the axis the recording exercises. Ratio: the command\'s '
+             '95th-percentile speed over the arm\'s (>= 0.9 required).', '',
+             '| recording | controller | axis | p95 command | p95 arm | ratio | median admittance, command / arm | '
+             'twists back | gains lowered / stops (live log) | the other axis, p95 command | '
+             'offline core at exactly 100 Hz: ratio, lowered / stops |',
+             '|---|---|---|---|---|---|---|---|---|---|---|']
+    for (name, axis, column, label, threshold, unit, force_unit), constant in (
+            (r, c) for r in RECORDINGS for c in (False, True)):
+        stamps, wrench, motion = recording(name)
+        live, log = replay_live(wrench, log_dir / f'guiding_{name}_{constant}.log', constant)
+        params = replace(NEW, variable_admittance=not constant)
+        core, supervisor = replay_core(wrench, params)
+        got = np.isfinite(live[:, column])
+        f = following(live, stamps, wrench, motion, axis, column, threshold)
+        lowered = log.count('the loop rings')
+        stops = log.count('stop (')
+        offline = following(core, stamps, wrench, motion, axis, column, threshold)
+        core_events = f'{sum(1 for c, _ in supervisor.events if c == "ringing")} / {supervisor.faults.total()}'
+        lines.append(
+            f'| {name} | {"constant" if constant else "defaults (variable)"} | {label} | '
+            f'{f.p95_command:.3f} {unit} | {f.p95_arm:.3f} {unit} | '
+            f'{f.p95_command / f.p95_arm:.2f} | {f.admittance_command:.4g} / {f.admittance_arm:.4g} '
+            f'{unit}/{force_unit} | {int(got.sum())}/{len(got)} | {lowered} / {stops} | '
+            f'{f.other_axis_p95:.3f} | {offline.p95_command / offline.p95_arm:.2f}, {core_events} |')
+    lines += ['', 'The other axis: the torque in complY1 (0.58 N m at the 95th percentile by the Panda\'s own '
+              'estimate too) turns the arm while the person pushes sideways when both axes are on, as they '
+              'are by default; the authors\' arm followed one axis at a time.']
+    return lines
+
+
+# 2. Tasks in closed loop --------------------------------------------------------------------
+def minimum_jerk(t, distance, duration):
+    s = np.clip(t / duration, 0.0, 1.0)
+    return distance * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5)
+
+
+@dataclass(frozen=True)
+class Draw:
+    stiffness: float          # the person's lateral [N/m]
+    damping: float            # [N s/m]
+    grasp_factor: float       # the grasp, its model's times this
+    delay: float              # the loop's [s] (a multiple of the tick; the harness adds one)
+    reaction: float           # [s] before the person starts
+
+
+def draws(n: int, seed: int) -> list[Draw]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        delay = st.CHAIN_DELAY + rng.uniform(0.0, st.DELAY_MAX - st.CHAIN_DELAY)
+        out.append(Draw(float(rng.uniform(st.STIFFNESS_MIN, st.STIFFNESS_MAX)),
+                        float(rng.uniform(0.0, st.DAMPING_MAX)),
+                        float(rng.uniform(1.0, st.GRASP_UNCERTAINTY)),
+                        TICK * max(0, round(delay / TICK) - 1), float(rng.uniform(0.1, 0.2))))
+    return out
+
+
+class NoisyLoop(ArmPersonLoop):
+    """The arm and person, the estimator's noise on the wrench (0.3 N, 0.02 N m RMS)."""
+
+    def __init__(self, lateral, twist_axis, seed):
+        super().__init__(lateral, twist_axis)
+        self.rng = np.random.default_rng(seed)
+
+    def wrench(self):
+        return super().wrench() + self.rng.normal(0.0, 1.0, 3) * [0.3, 0.0, 0.02]
+
+
+TASKS = {
+    # name: (axis 0 lateral / 1 yaw, distance, move time, let go at, duration)
+    'sideways 0.2 m in 2 s': (0, 0.2, 2.0, None, 5.0),
+    'about Z 45 deg in 2 s': (1, math.pi / 4, 2.0, None, 5.0),
+    'hold 3 s': (0, 0.0, 0.0, None, 3.0),
+    'let go after 0.1 m in 1 s': (0, 0.1, 1.0, 1.0, 3.0),
+}
+
+
+@dataclass
+class TaskResult:
+    effort_rms: float
+    effort_peak: float
+    path_rms: float
+    path_max: float
+    settling: float           # [s] after the motion's end, nan if never within the band
+    overshoot: float          # beyond the end of the path, share of the distance (or absolute)
+    reversals: int
+    lowered: bool
+    stopped: str
+
+
+def run_task(params: ComplianceParams, task: str, draw: Draw, seed: int) -> TaskResult:
+    axis, distance, move_time, let_go, duration = TASKS[task]
+    grasp = [draw.grasp_factor * g for g in DEFAULT_GRASP]
+    k_r, b_r = draw.stiffness * st.LEVER ** 2, draw.damping * st.LEVER ** 2
+    lateral = PersonAxis(draw.stiffness, draw.damping, 0.0, grasp[0])
+    twist = PersonAxis(k_r, b_r, 0.0, grasp[1])
+    loop = NoisyLoop(lateral, twist, seed)
+
+    def person(loop, t):
+        loop.targets[axis] = minimum_jerk(t - draw.reaction, distance, move_time) if move_time else 0.0
+        if let_go is not None and t >= draw.reaction + let_go:
+            loop.lateral = PersonAxis(0.0, 0.0, 0.0, grasp[0])     # nothing holds the forearm
+
+    supervisor = Supervisor(ComplianceLaw(params), SafetyLimits())
+    run = run_supervised(supervisor, loop, duration, draw.delay, person=person)
+    times = run.times
+    effort = run.wrenches[:, 2 if axis else 0]
+    column = 5 if axis else 0
+    planned = minimum_jerk(times - draw.reaction, distance, move_time) if move_time else 0.0 * times
+    position = planned - run.errors[:, axis]          # the arm's position on the axis
+    end = draw.reaction + (let_go if let_go is not None else move_time)
+    # the person's effort while they guide (the whole run for the hold), the path error too
+    holding = ((times >= draw.reaction) & (times < end)) if move_time else times >= 0.0
+    path = planned - position
+    rest = position[-1]                                  # where the arm came to rest
+    band = 0.02 * distance if distance else 0.002
+    outside_band = np.flatnonzero((np.abs(position - rest) > band) & (times >= end))
+    settling = (times[outside_band[-1]] - end + PERIOD) if len(outside_band) else 0.0
+    if let_go is not None:
+        overshoot = float(rest - position[np.argmin(np.abs(times - end))])   # [m] coasting after the let-go
+    else:
+        direction = math.copysign(1.0, distance) if distance else 1.0
+        overshoot = float(max(0.0, np.max(direction * (position - planned[-1])))) / (abs(distance) or 1.0)
+    velocity = run.twists[:, column]
+    threshold = 0.05 * (params.max_angular_speed if axis else params.max_linear_speed)
+    signs = np.sign(velocity[np.abs(velocity) > threshold])
+    return TaskResult(float(np.sqrt(np.mean(effort[holding] ** 2))), float(np.max(np.abs(effort[holding]))),
+                      float(np.sqrt(np.mean(path[holding] ** 2))), float(np.max(np.abs(path[holding]))),
+                      settling, overshoot, int(np.count_nonzero(np.diff(signs))),
+                      bool(np.any(run.gain_scales < 1.0)), supervisor.stop_reason)
+
+
+def part_two(n_draws: int, seed: int) -> list[str]:
+    drawn = draws(n_draws, seed)
+    lines = ['## 2. Tasks in closed loop, the envelope drawn', '',
+             f'{n_draws} draws per task (seed {seed}): person 0.3-5 kN/m and 0-50 N s/m (k r^2, b r^2 about '
+             'Z, r = 0.25 m), grasp its model\'s (687 N/m, 1.09 N m/rad) to 1.5x, in series; loop delay '
+             '10-60 ms; the person starts 0.1-0.2 s after the enable (their reaction); the estimator\'s '
+             'noise on the wrench. Effort: the person\'s force (torque) on the forearm, RMS and peak '
+             'while they guide, from their start to the path\'s end (the hold: throughout; mean over the '
+             'draws; peak: their largest). Path error: the arm against the person\'s own path, over the '
+             'same time (mean RMS, largest). Settling: after the path\'s end until the arm stays within '
+             '2 % of the distance (hold: 2 mm) of where it comes to rest (largest). Overshoot: beyond the end, share '
+             'of the distance (let-go: how far the arm coasts after the let-go, mm). Reversals: sign '
+             'changes of the commanded velocity beyond 5 % of its limit (largest). Alarms: draws where '
+             'the ringing monitor lowered the gains / stopped the arm.', '']
+    for task in TASKS:
+        axis = TASKS[task][0]
+        unit, path_unit = ('N m', 'deg') if axis else ('N', 'mm')
+        scale = math.degrees(1.0) if axis else 1e3
+        lines += [f'### {task}', '',
+                  f'| controller | effort RMS [{unit}] | effort peak [{unit}] | path error RMS [{path_unit}] | '
+                  f'path error max [{path_unit}] | settling [s] | overshoot | reversals | lowered / stopped |',
+                  '|---|---|---|---|---|---|---|---|---|']
+        reference = None
+        for label, params in CONTROLLERS.items():
+            results = [run_task(params, task, d, seed + i) for i, d in enumerate(drawn)]
+            rms = np.mean([r.effort_rms for r in results])
+            if reference is None:
+                reference = rms
+            overshoot = max(r.overshoot for r in results)
+            shown = f'{overshoot * 1e3:.1f} mm' if TASKS[task][3] is not None else f'{overshoot:.1%}'
+            stops = sum(1 for r in results if r.stopped)
+            lines.append(
+                f'| {label} | {rms:.3g} ({rms / reference:.2f}x) | {max(r.effort_peak for r in results):.3g} | '
+                f'{np.mean([r.path_rms for r in results]) * scale:.3g} | '
+                f'{max(r.path_max for r in results) * scale:.3g} | {max(r.settling for r in results):.2f} | '
+                f'{shown} | {max(r.reversals for r in results)} | '
+                f'{sum(r.lowered for r in results)} / {stops} |')
+        lines.append('')
+    return lines
+
+
+def arm_sim_rows() -> list[str]:
+    """The physics arm (arm_sim/, issue 26): its rows once it is on this branch."""
+    try:
+        import arm_sim  # noqa: F401
+    except ImportError:
+        return ['## 3. The physics arm', '',
+                'Not measured: `arm_sim` (issue 26) is not on this branch yet. The hook is '
+                '`bench.guiding.arm_sim_rows`: run the same tasks with the arm_sim Panda in place of '
+                'the integrating arm.']
+    return ['## 3. The physics arm', '', '`arm_sim` is importable, but its rows are not written yet.']
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--draws', type=int, default=12)
+    parser.add_argument('--seed', type=int, default=24)
+    parser.add_argument('--no-live', action='store_true', help='skip part 1 (the live node)')
+    args = parser.parse_args()
+    load = os.getloadavg()
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as logs:
+        lines = [] if args.no_live else part_one(Path(logs))
+    lines += [''] + part_two(args.draws, args.seed) + arm_sim_rows()
+    command = '.venv/bin/python -m bench.guiding' + ''.join(
+        f' {a}' for a in sys.argv[1:])
+    write_timed_results('guiding', 'Guiding: the arm follows a person, and never rings', command, load,
+                        lines, time.perf_counter() - start)
+
+
+if __name__ == '__main__':
+    main()
