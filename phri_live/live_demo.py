@@ -340,6 +340,10 @@ def _report(args, operator, codes, begun, ended, released) -> int:
     seen = ', '.join(f'{key.removeprefix("periods_status_")}: {n}' for key, n in sorted(arm_diag.items())
                      if key.startswith('periods_status_'))
     print(f'servo_status codes seen (ticks): {seen}')
+    if not matched.any():      # the controller stopped at once (its log says why): no twist to measure
+        print('demo: no twist came back for the task\'s samples; see the controller\'s log above',
+              file=sys.stderr)
+        return 1
     peak_v, peak_w = np.nanmax(np.abs(command[:, 0])), np.nanmax(np.abs(command[:, 1]))
     print(f'twist commands: peak |vx| {peak_v:.3f} m/s, peak |wz| {peak_w:.3f} rad/s')
     p50, p99 = np.percentile(latency, [50, 99])
