@@ -285,7 +285,7 @@ class Supervisor:
     by more than max_input_age at once)."""
 
     def __init__(self, law: ComplianceLaw, limits: SafetyLimits | None = None,
-                 wrench_frame: str = 'gripper_link', sim_time: bool = False,
+                 wrench_frame: str = spec_default('wrench_frame_id'), sim_time: bool = False,
                  guiding: HandGuiding | None = None):
         self.law = law
         self.guiding = guiding or HandGuiding()
