@@ -92,6 +92,7 @@ class GripperDriverNode(LifecycleNode):
         self.backend = None
         self.state = 'unconfigured'
         self.publishers_ = []
+        self.person_subscription = None     # sim_profile topic: the person's wrench (arm_sim)
         # Held while a sample is published and while streaming starts or stops, so that
         # nothing is published once deactivate has returned.
         self._streaming_lock = threading.Lock()
@@ -109,7 +110,6 @@ class GripperDriverNode(LifecycleNode):
         self._rate = RateMeter()
         self.create_service(SetBool, '~/grip', self.on_grip)
         self.grip_gate = None
-        self.person_subscription = None     # sim_profile topic: the person's wrench (arm_sim)
         self.grip_refused: dict[str, int] = {}
         self.create_subscription(JointState, names.GRIP_CMD, self.on_grip_cmd, contract_qos())
         self.health = Health(self, 'driver', self.param('diagnostics_period'), self.report)
