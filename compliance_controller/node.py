@@ -237,6 +237,8 @@ class ComplianceControllerNode(Node):
             level, message = names.WARN, f'running, not faster: Servo {SERVO_CODES[sv.servo_code]}'
         elif sv.state == RUNNING:
             level, message = names.OK, 'running'
+        elif sv.rejecting(now):
+            level, message = names.WARN, f'{sv.state}: {sv.rejecting(now)}'
         else:
             level, message = names.OK, 'disabled (call ~/enable)'
         age = None if sv.last_receipt is None else now - sv.last_receipt

@@ -131,6 +131,14 @@ DEVICE_MIN_TOGGLE = 0.05
 # [s] the arm's velocity interface as a first-order lag (1 / its bandwidth): the parameter's
 # default (compliance_controller/parameters.yaml says where it comes from).
 ARM_TRACKING_LAG = spec_default('arm_tracking_lag')
+REJECTING_FOR = 1.0                    # [s] a rejection this recent, none accepted since: "every wrench rejected"
+# What a stamp rejected by the node's own clock hints at, when the clock is the host's.
+CLOCK_HINTS = {
+    STAMP_IN_FUTURE: "; the publisher's clock is ahead of this node's: on two PCs, synchronise "
+                     'their clocks (chrony, PTP)',
+    STAMP_TOO_OLD: "; on two PCs the publisher's clock may be behind this node's: synchronise "
+                   'their clocks (chrony, PTP)',
+}
 
 
 @dataclass(frozen=True)
@@ -311,6 +319,8 @@ class Supervisor:
         self.last_stamp: int | None = None
         self.last_receipt: float | None = None
         self.last_rejection = ''
+        self.last_rejection_detail = ''
+        self.last_rejection_at: float | None = None   # monotonic [s]
         self.latest = np.zeros(6)        # the last accepted wrench (Fx Fy Fz Tx Ty Tz)
         self.consecutive_accepted = 0
         self.graph_faults: dict[str, str] = {}
@@ -335,7 +345,7 @@ class Supervisor:
         if cause is not None:
             self.rejected[cause] += 1
             self.consecutive_accepted = 0
-            self.last_rejection = cause
+            self.last_rejection, self.last_rejection_detail, self.last_rejection_at = cause, detail, mono
             self.events.append((cause, detail))
             if self.state == RUNNING or (self.state == STOPPING and cause in IMMEDIATE):
                 return self._stop(cause, mono)
@@ -490,10 +500,11 @@ class Supervisor:
         """Why ~/enable true must be refused now ('' when it may arm)."""
         if self.graph_faults:
             return '; '.join(self.graph_faults.values())
+        rejecting = self.rejecting(mono)
         if self.last_receipt is None:
-            return 'no wrench accepted yet'
+            return 'no wrench accepted yet' + (f': {rejecting}' if rejecting else '')
         if mono - self.last_receipt > self.limits.max_input_age:
-            return f'no wrench accepted for {mono - self.last_receipt:.2f} s'
+            return f'no wrench accepted for {mono - self.last_receipt:.2f} s' + (f': {rejecting}' if rejecting else '')
         if self.consecutive_accepted < ENABLE_MIN_ACCEPTED:
             return (f'wrenches are being rejected (last: {self.last_rejection}); needs '
                     f'{ENABLE_MIN_ACCEPTED} accepted in a row')
@@ -504,6 +515,16 @@ class Supervisor:
             if on and abs(value) > band:
                 return f'{axis} reads {value:.2f}, outside its deadband {band}: let go first'
         return self.guiding_refusal(mono)
+
+    def rejecting(self, mono: float) -> str:
+        """Why every wrench is rejected, while they come and none is accepted ('' otherwise):
+        the last rejection's cause and detail, and for a stamp the hint that two clocks differ."""
+        if (self.last_rejection_at is None or mono - self.last_rejection_at > REJECTING_FOR
+                or self.consecutive_accepted or (self.last_receipt is not None
+                                                 and mono - self.last_receipt <= self.limits.max_input_age)):
+            return ''
+        hint = '' if self.sim_time else CLOCK_HINTS.get(self.last_rejection, '')
+        return f'every wrench rejected, the last as {self.last_rejection}: {self.last_rejection_detail}{hint}'
 
     def _arm(self, mono: float):
         self.law.reset()

@@ -1,4 +1,4 @@
-"""The gripper on a robot PC: its model, the driver, the estimator and the controller.
+"""The gripper on a robot PC: its model, the driver, the estimator and the two controllers.
 
     ros2 launch phri_gripper phri_gripper.launch.py gripper:=taislab_4f_compliant \
         backend:=serial port:=/dev/ttyACM0 protocol:=taislab_v8 namespace:=gripper \
@@ -13,6 +13,8 @@ robot_state_publisher turns the driver's joint_states into the gripper's tf from
 urdf/<gripper>.urdf.xacro; each node reads its defaults from config/<node>.yaml. With
 twist_topic:=/servo_node/delta_twist_cmds the controller commands MoveIt Servo
 (config/servo/panda_servo.yaml; the arm's model must hold the gripper: docs/frames.md).
+The grip controller needs the description's comfort bound: grip_controller:=false for a
+gripper without one (uma_2f_rigid).
 """
 import os
 
@@ -41,6 +43,7 @@ ARGUMENTS = {
     'require_enabling_device': ('true', 'the arm moves only while the enabling device is held'),
     'require_arm_feedback': ('false', 'enable needs a fresh arm_pose and a stale one stops'),
     'view': ('false', 'true: also gripper_view (markers and a Foxglove server, docs/view.md)'),
+    'grip_controller': ('true', "start grip_controller (false for a gripper without a comfort bound)"),
 }
 
 
@@ -76,4 +79,6 @@ def generate_launch_description():
         Node(package='phri_gripper', executable='gripper_view', namespace=arg['namespace'],
              parameters=[config('gripper_view'), gripper, {'publish_description': False}],
              condition=IfCondition(arg['view'])),
+        Node(package='phri_gripper', executable='grip_controller', namespace=arg['namespace'],
+             parameters=[config('grip_controller'), gripper], condition=IfCondition(arg['grip_controller'])),
     ])

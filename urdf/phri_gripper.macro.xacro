@@ -18,14 +18,21 @@
      each of the three joints follows its own measured angle in joint_states.
 
      Mounting on an arm: parent="panda_link8" (any link) adds a fixed joint from it, with
-     xyz / rpy the flange's pose in the parent. -->
+     xyz / rpy the flange's pose in the parent.
+
+     descriptions: the folder of the descriptions. xacro reads a relative one from the folder
+     of the file that calls the macro (so the shipped <gripper>.urdf.xacro files, beside this
+     one, pass "../config/grippers" and expand from any working directory). Default: this
+     package's, found from where this file was included; it is absolute, and so right from
+     any file, when the include is (an arm's xacro: $(find phri_gripper)/urdf/...). -->
 <robot xmlns:xacro="http://www.ros.org/wiki/xacro">
-  <!-- Resolved now, relative to this file, wherever the macro is later expanded. -->
   <xacro:property name="phri_gripper_descriptions" lazy_eval="false"
                   value="${xacro.abs_filename('../config/grippers')}"/>
 
-  <xacro:macro name="phri_gripper" params="gripper prefix:='' parent:='' xyz:='0 0 0' rpy:='0 0 0'">
-    <xacro:property name="d" value="${xacro.load_yaml(phri_gripper_descriptions + '/' + gripper + '.yaml')}"/>
+  <xacro:macro name="phri_gripper"
+               params="gripper prefix:='' parent:='' xyz:='0 0 0' rpy:='0 0 0' descriptions:=''">
+    <xacro:property name="d" value="${xacro.load_yaml(
+        (descriptions or phri_gripper_descriptions) + '/' + gripper + '.yaml')}"/>
     <xacro:property name="m" value="${d['mount']}"/>
     <xacro:property name="g" value="${d['geometry']}"/>
 

@@ -5,5 +5,5 @@
 <robot name="taislab_4f_compliant" xmlns:xacro="http://www.ros.org/wiki/xacro">
   <xacro:arg name="prefix" default=""/>
   <xacro:include filename="phri_gripper.macro.xacro"/>
-  <xacro:phri_gripper gripper="taislab_4f_compliant" prefix="$(arg prefix)"/>
+  <xacro:phri_gripper gripper="taislab_4f_compliant" prefix="$(arg prefix)" descriptions="../config/grippers"/>
 </robot>

@@ -5,5 +5,5 @@
 <robot name="uma_2f_rigid" xmlns:xacro="http://www.ros.org/wiki/xacro">
   <xacro:arg name="prefix" default=""/>
   <xacro:include filename="phri_gripper.macro.xacro"/>
-  <xacro:phri_gripper gripper="uma_2f_rigid" prefix="$(arg prefix)"/>
+  <xacro:phri_gripper gripper="uma_2f_rigid" prefix="$(arg prefix)" descriptions="../config/grippers"/>
 </robot>

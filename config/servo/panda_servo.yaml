@@ -2,8 +2,8 @@
 # Load it as Servo's `moveit_servo` parameters (the MoveIt Servo demos do:
 # {"moveit_servo": yaml.safe_load(<this file>)}), with the robot description holding the
 # gripper mounted on the flange (docs/frames.md), so that gripper_link is a link of the model.
-# Remap the controller's output to Servo's input (launch/phri_gripper.launch.py does,
-# servo:=true):  twist_cmd:=/servo_node/delta_twist_cmds
+# Remap the controller's output to Servo's input (launch/phri_gripper.launch.py does with
+# twist_topic:=/servo_node/delta_twist_cmds):  twist_cmd:=/servo_node/delta_twist_cmds
 
 move_group_name: panda_arm
 planning_frame: panda_link0       # MoveIt's planning frame (Servo up to Iron reads it here;

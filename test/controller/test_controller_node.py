@@ -1,6 +1,7 @@
 """The compliance_controller node in its own process, through real topics and services:
 what a safety reviewer tries against the live controller."""
 import math
+import re
 import threading
 import time
 
@@ -25,7 +26,7 @@ NODE = 'compliance_controller'
 PARAMS = ComplianceParams()   # the node runs on the defaults
 LIMITS = SafetyLimits()
 PERIOD = 0.01                 # the estimator's 100 Hz
-ERROR = b'\x02'
+OK, WARN, ERROR = b'\x00', b'\x01', b'\x02'
 
 
 def wrench(stamp_ns, frame=names.DEFAULT_FRAME, fx=0.0, fy=0.0, fz=0.0, tx=0.0, ty=0.0, tz=0.0):
@@ -75,11 +76,11 @@ class Probe:
         request = SetParameters.Request(parameters=[Parameter(name=name, value=value_msg)])
         return self.call(self.param_client, request).results[0]
 
-    def stream(self, n: int, **components) -> list[int]:
-        """N wrenches at 100 Hz, stamped now -> their stamps [ns]."""
+    def stream(self, n: int, ahead: float = 0.0, **components) -> list[int]:
+        """N wrenches at 100 Hz, stamped now (by a clock `ahead` s ahead) -> their stamps [ns]."""
         stamps = []
         for _ in range(n):
-            stamp = time.time_ns()
+            stamp = time.time_ns() + int(ahead * 1e9)
             self.publisher.publish(wrench(stamp, **components))
             stamps.append(stamp)
             time.sleep(PERIOD)   # the stream's pacing, not a wait for a result
@@ -260,6 +261,22 @@ def test_a_rejected_wrench_stops_the_arm_and_is_counted_by_cause(probe, bad, cau
     assert values['stop_reason'] == cause
     assert int(values[f'rejected_{cause}']) == int(before[f'rejected_{cause}']) + 1
     assert f'{cause}:' in probe.proc.text()                      # logged (once per cause)
+
+
+def test_a_publisher_clock_30_ms_ahead_is_named_by_enable_and_at_warn_in_diagnostics(controller):
+    streaming = threading.Thread(target=controller.stream, args=(150,), kwargs={'ahead': 0.030})
+    streaming.start()
+    values = controller.report(lambda v: v['_level'] == WARN, timeout=10.0)
+    refused = controller.enable(True)
+    streaming.join()
+    for text in (values['_message'], refused.message):
+        lead = re.search(r'every wrench rejected, the last as stamp_in_future: stamp (\S+) s ahead', text)
+        assert lead and 0.005 < float(lead[1]) <= 0.030, text    # 30 ms less the way here
+        assert "the publisher's clock is ahead of this node's" in text, text
+    assert values['_message'].startswith('disabled: ') and not refused.success
+    controller.stream(ENABLE_MIN_ACCEPTED)                   # the clocks agree again: OK, nothing to say
+    values = controller.report(lambda v: v['seconds_since_last_accepted_wrench'] != 'never')
+    assert values['_level'] == OK and values['_message'].startswith('disabled (call ~/enable)')
 
 
 @pytest.mark.parametrize('components, cause', [

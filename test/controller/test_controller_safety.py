@@ -130,6 +130,36 @@ def test_enable_is_refused_without_input_under_a_push_and_after_a_rejection():
     assert not ok and 'no wrench accepted for' in message
 
 
+def ahead(b, seconds=0.030):
+    """A wrench stamped by a publisher whose clock is `seconds` ahead of the node's."""
+    b.advance(DT)
+    return b.wrench(stamp_ns=b.ros_ns + int(seconds * 1e9), advance=False)
+
+
+def test_a_publisher_clock_30_ms_ahead_says_why_nothing_is_accepted_while_it_lasts():
+    b = Bench()
+    b.stream(20, 0.0)
+    for _ in range(20):                            # the driver's host 30 ms ahead of ours
+        ahead(b)
+    assert b.sv.rejected[STAMP_IN_FUTURE] == 20
+    why = b.sv.rejecting(b.mono)
+    assert why.startswith(f'every wrench rejected, the last as {STAMP_IN_FUTURE}: stamp 0.030 s ahead')
+    assert "the publisher's clock is ahead of this node's" in why
+    ok, message, _ = b.sv.set_enabled(True, b.mono)
+    assert not ok and message == f'refused: no wrench accepted for 0.20 s: {why}'
+    b.stream(ENABLE_MIN_ACCEPTED, 0.0)             # the clocks agree again
+    assert b.sv.rejecting(b.mono) == '' and b.sv.set_enabled(True, b.mono)[0]
+    fresh = Bench()                                # from the start: not one accepted
+    ahead(fresh)
+    assert fresh.sv.enable_refusal(fresh.mono) == f'no wrench accepted yet: {fresh.sv.rejecting(fresh.mono)}'
+    fresh.advance(1.01)                            # the rejections stopped a second ago: no input now
+    assert fresh.sv.rejecting(fresh.mono) == '' and fresh.sv.enable_refusal(fresh.mono) == 'no wrench accepted yet'
+    sim = Bench(sim_time=True)                     # under /clock the two-PC hint does not apply
+    sim.wrench(stamp_ns=sim.ros_ns - 200_000_000)
+    assert sim.sv.rejecting(sim.mono).startswith(f'every wrench rejected, the last as {STAMP_TOO_OLD}')
+    assert 'synchronise' not in sim.sv.rejecting(sim.mono)
+
+
 def test_one_command_per_accepted_wrench_with_its_stamp():
     b = Bench()
     commands = b.running(5.0)

@@ -1,6 +1,7 @@
 """The URDF of every gripper (urdf/<gripper>.urdf.xacro), expanded with `xacro` as a robot PC
 does: the contract's joints and frames, and finger chains whose forward kinematics are
 gripper_model's, placed in gripper_link as the description's mount and layout say."""
+import os
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -129,3 +130,14 @@ def test_the_macro_mounts_on_an_arm_from_another_file(tmp_path):
     np.testing.assert_allclose(pose[:3, 0], [0, 1, 0], atol=1e-12)
     np.testing.assert_allclose(pose[:3, 2], [0, 0, 1], atol=1e-12)
     np.testing.assert_allclose(pose[:3, 3], [0, 0, 0.080], atol=1e-12)
+
+
+@pytest.mark.parametrize('cwd', ['.', 'urdf', 'config'])
+@pytest.mark.parametrize('gripper', available_grippers())
+def test_a_gripper_xacro_named_relative_to_any_working_directory_expands_the_same(gripper, cwd):
+    """`xacro urdf/<gripper>.urdf.xacro` from the repository's root, and the like from
+    elsewhere: the description is found from the xacro's own folder, not the working one."""
+    relative = os.path.relpath(REPO / 'urdf' / f'{gripper}.urdf.xacro', REPO / cwd)
+    run = subprocess.run([str(XACRO), relative], capture_output=True, text=True, timeout=60, cwd=REPO / cwd)
+    assert run.returncode == 0, run.stderr
+    assert ET.tostring(ET.fromstring(run.stdout)) == ET.tostring(expand(gripper))

@@ -107,10 +107,12 @@ def test_the_launch_file_names_only_what_the_install_has(installed):
     share = installed / 'share' / 'phri_gripper'
     launch = LaunchFile(share / 'launch' / 'phri_gripper.launch.py')
     assert {'gripper', 'backend', 'port', 'protocol', 'namespace', 'twist_topic', 'enabling_device_topic',
-            'protective_stop_topic', 'servo_status_topic', 'arm_pose_topic', 'view'} <= set(launch.arguments)
+            'protective_stop_topic', 'servo_status_topic', 'arm_pose_topic', 'view',
+            'grip_controller'} <= set(launch.arguments)
     assert launch.used_arguments == set(launch.arguments), 'an argument declared and unused, or used undeclared'
     ours = [n for n in launch.nodes if n[0] == 'phri_gripper']
-    assert {n[1] for n in ours} == {'gripper_driver', 'force_estimator', 'compliance_controller', 'gripper_view'}
+    assert {n[1] for n in ours} == {'gripper_driver', 'force_estimator', 'compliance_controller', 'gripper_view',
+                                    'grip_controller'}
     for _, executable, files, params, remaps in ours:
         assert (installed / 'lib' / 'phri_gripper' / executable).exists(), executable
         assert files == [executable], 'each node reads its own defaults'
@@ -127,7 +129,9 @@ def test_the_launch_file_names_only_what_the_install_has(installed):
     for gripper in (p.stem for p in (share / 'config' / 'grippers').glob('*.yaml')):
         assert (share / 'urdf' / f'{gripper}.urdf.xacro').exists(), gripper
     assert (share / 'config' / 'grippers' / f"{launch.arguments['gripper'][0]}.yaml").exists()
-    assert (share / 'config' / 'servo' / 'panda_servo.yaml').exists()
+    # the launch arguments the Servo file tells a user to pass exist (twist_cmd is a remapping)
+    told = set(re.findall(r'(\w+):=', (share / 'config' / 'servo' / 'panda_servo.yaml').read_text()))
+    assert told - {'twist_cmd'} <= set(launch.arguments), told - {'twist_cmd'} - set(launch.arguments)
     # what the launch file needs on a robot PC beyond this package is declared for rosdep
     depends = set(re.findall(r'<exec_depend>([^<]+)</exec_depend>', (share / 'package.xml').read_text()))
     assert {'launch', 'launch_ros', 'robot_state_publisher', 'xacro', 'ament_index_python'} <= depends
@@ -136,7 +140,9 @@ def test_the_launch_file_names_only_what_the_install_has(installed):
 def test_the_installed_xacro_expands_with_the_installed_descriptions(installed):
     share = installed / 'share' / 'phri_gripper'
     xacro = Path(sys.executable).with_name('xacro')
-    run = subprocess.run([str(xacro), str(share / 'urdf' / 'taislab_4f_compliant.urdf.xacro')],
-                         capture_output=True, text=True, timeout=60, cwd=installed)
-    assert run.returncode == 0, run.stderr
-    assert '<link name="gripper_link"/>' in run.stdout and 'finger4_distal_joint' in run.stdout
+    # as the launch file names it (absolute), and relative to the working directory
+    for path in (share / 'urdf' / 'taislab_4f_compliant.urdf.xacro',
+                 Path('share', 'phri_gripper', 'urdf', 'taislab_4f_compliant.urdf.xacro')):
+        run = subprocess.run([str(xacro), str(path)], capture_output=True, text=True, timeout=60, cwd=installed)
+        assert run.returncode == 0, run.stderr
+        assert '<link name="gripper_link"/>' in run.stdout and 'finger4_distal_joint' in run.stdout

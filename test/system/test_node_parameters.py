@@ -69,7 +69,9 @@ def test_a_hostile_gripper_description_is_one_fatal_line_within_seconds(tmp_path
 
 
 def test_an_integer_for_a_double_is_accepted():
-    run = start('compliance_controller', 'force_limit:=50', 'stale_timeout:=0.1',
+    run = start('compliance_controller', 'force_limit:=50', 'torque_limit:=2',
                 until_output='compliance controller ready')
     assert run.returncode == 0, run.output
     assert 'cannot start' not in run.output
+    # both limits are in force as the numbers given (the defaults are 60 N and 2.4 N m)
+    assert '50.0 N, 2.0 N m' in run.output, run.output
