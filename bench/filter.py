@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from force_estimator.analytical import AnalyticalModel
-from force_estimator.contact import ContactForces
+from force_estimator.contact_forces import ContactForces
 from force_estimator.estimator import WrenchEstimator, make_model
 from force_estimator.filters import (
     KALMAN_NOISE,

@@ -1,7 +1,7 @@
 """Grip regulation in the simulator: the fixed grasp against the grip controller.
 
 1. Closed loop, one sample at a time, the nodes' own cores: the simulator (full realism)
-   -> its joints -> the estimator's contact forces (force_estimator.contact) -> the
+   -> its joints -> the estimator's contact forces (force_estimator.contact_forces) -> the
    regulator (grip_controller.regulator) -> the goal PWM -> the simulated servos' torque
    limit (the driver's sim backend calibration), acting on the next sample. On `pull_free`
    (15-25 N out of the grasp) and on guidance profiles (push_x, cross, circle), with the
@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 from force_estimator.analytical import AnalyticalModel
-from force_estimator.contact import ContactForces
+from force_estimator.contact_forces import ContactForces
 from force_estimator.limb_pose import LimbPose
 from grip_controller.regulator import GripRegulator, GripTable
 from gripper_driver.sim import GraspSimulator, Profile, Realism, SimulationError

@@ -1,5 +1,5 @@
 """force_estimator node: joint_states in, interaction_wrench out, one per sample; for a
-compliant gripper also contact_forces (per finger normal, tangential, squeeze: contact.py)
+compliant gripper also contact_forces (per finger normal, tangential, squeeze: contact_forces.py)
 and limb_pose (the forearm's displacement in the grasp: limb_pose.py)."""
 import sys
 import time
@@ -32,7 +32,7 @@ from msg_conventions.ros import (
 from msg_conventions.wire import JointStateData, JointStateWriter, VectorsWriter, WireError, decode_joint_state
 
 from .analytical import AnalyticalModel
-from .contact import ContactForces
+from .contact_forces import ContactForces
 from .estimator import EstimatorError, SampleRejected, WrenchEstimator, make_model
 from .filters import FilterError, output_filters
 from .intent import intent_vector

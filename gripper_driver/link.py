@@ -27,7 +27,7 @@ from msg_conventions.params import load_spec
 
 from .backend import Sample
 from .protocols.drops import BENIGN
-from .stamps import CLOCK_WENT_BACK, StampGuard
+from .stamp_guard import CLOCK_WENT_BACK, StampGuard
 
 # Link states, as diagnostics show them.
 WAITING = 'waiting_for_port'

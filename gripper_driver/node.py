@@ -70,7 +70,7 @@ from msg_conventions.wire import JointStateWriter, VectorsWriter
 
 from .backend import ERROR, WARN, BackendError, GraspCommand, Sample
 from .grip_command import GripCommandRefused, GripGate
-from .joints import JointCompleter
+from .joint_completion import JointCompleter
 from .protocols.drops import implausible
 from .serial_backend import serial_backend
 from .sim_backend import TOPIC, sim_backend

@@ -21,7 +21,7 @@ import numpy as np
 from .backend import ERROR, OK, WARN, BackendError, GraspCommand, Sample
 from .sim import PROFILES, GraspSimulator, Profile, Realism, SimulationError
 from .sim.simulator import GRIPPER_SETUP
-from .stamps import StampGuard
+from .stamp_guard import StampGuard
 
 # The simulator's servo calibration: its closed grasp, 0.18 N·m (the torque the recordings'
 # actuator angles imply, docs/simulator.md), is what the driver's default grasp commands
@@ -85,7 +85,7 @@ class SimBackend:
             else:
                 now = self.now_ns()
                 stamp = self.stamps.stamp(now, now)
-                if stamp is not None:        # None: the clock went back (stamps.py)
+                if stamp is not None:        # None: the clock went back (stamp_guard.py)
                     on_sample(Sample(stamp, s.joints, s.current, s.pwm, device_time=t,
                                      true_wrench=s.true_wrench, true_limb_pose=s.limb_displacement))
             self.steps += 1

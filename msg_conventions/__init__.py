@@ -1,6 +1,10 @@
-"""The interface contract in code: names, frames, QoS, JointState <-> numpy, stamp pairing,
-the nodes' parameter specs.
+"""The interface contract in code (docs/interface.md).
 
-`names`, `pairing` and `params` are pure Python; `ros` holds the pieces that need rclpy and
-the message packages and is imported only by nodes and bag tools.
+Pure Python: `names` (topics, frames, joints, wrench axes, QoS depth, diagnostic levels),
+`stamps` (stamps as integer nanoseconds), `joints` (JointState <-> numpy), `contact`
+(contact_forces <-> numpy), `wire` (the per-sample messages as CDR bytes), `pairing` (stamp
+pairing), `frozen` (a sensor whose values stop changing), `share` (installed files),
+`untrusted` (reading user files within limits), `params` (the nodes'
+parameter specs: parameters.yaml beside each node). `ros` holds the pieces that need rclpy and
+the message packages, and is imported only by the nodes and the live tools.
 """

@@ -17,9 +17,9 @@ frame), limb_displacement (3,) [x, z, φ] from the rest grasp, true_joints, clos
 
 `Realism` switches each effect the analytical model does not know (servo dynamics,
 friction and hysteresis, noise, quantisation, person variation); `Realism.ideal()` is the
-estimator's own physics. `simulate(...)` runs a whole profile into arrays and
-`bag.write_bag(...)` writes them as a rosbag2 bag (`phri synth`). The model is in
-`physics` (docstring) and docs/simulator.md.
+estimator's own physics. `phri_tools.synth` runs a whole profile into arrays (`simulate`)
+and writes them as a rosbag2 bag (`write_bag`; `phri synth`). The model is in `physics`
+(docstring) and docs/simulator.md.
 """
 from .physics import SimulationError
 from .profiles import PROFILES, Profile

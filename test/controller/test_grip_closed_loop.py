@@ -4,7 +4,7 @@ bench.grip runs it. The comfort bound is on the force the fingers put on the for
 import numpy as np
 
 from force_estimator.analytical import AnalyticalModel
-from force_estimator.contact import ContactForces
+from force_estimator.contact_forces import ContactForces
 from grip_controller.regulator import GripRegulator, GripTable
 from gripper_driver.sim import GraspSimulator, Realism
 from gripper_driver.sim_backend import SIM_TORQUE_PER_DUTY

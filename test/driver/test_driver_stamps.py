@@ -5,7 +5,7 @@ import threading
 import time
 
 from gripper_driver.backend import ERROR, OK
-from gripper_driver.stamps import StampGuard
+from gripper_driver.stamp_guard import StampGuard
 from phri_live.emulators import PtyPort, V8Emulator, v8_degrees_from_bag
 from test.driver.test_driver_link import Recorder, v8_backend, wait_for
 

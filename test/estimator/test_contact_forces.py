@@ -1,8 +1,8 @@
-"""Per-finger contact forces (force_estimator.contact): squeeze, weaker pad, load across."""
+"""Per-finger contact forces (force_estimator.contact_forces): squeeze, weaker pad, load across."""
 import numpy as np
 
 from force_estimator.analytical import AnalyticalModel
-from force_estimator.contact import ContactForces
+from force_estimator.contact_forces import ContactForces
 from gripper_driver.sim import GraspSimulator, Realism
 from gripper_model.description import load_description
 from msg_conventions.contact import ContactForcesError, contact_arrays, contact_effort

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from force_estimator.analytical import AnalyticalModel
-from force_estimator.contact import ContactForces
+from force_estimator.contact_forces import ContactForces
 from force_estimator.estimator import AnalyticalEstimate, EstimatorError, WrenchEstimator
 from force_estimator.filters import (
     KALMAN_NOISE,

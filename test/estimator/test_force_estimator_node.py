@@ -10,7 +10,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from force_estimator.analytical import AnalyticalModel
-from force_estimator.contact import ContactForces
+from force_estimator.contact_forces import ContactForces
 from force_estimator.filters import output_filters
 from gripper_model.description import load_description
 from msg_conventions import names

@@ -11,6 +11,7 @@ import yaml
 from test.support.foxglove_client import free_port
 from test.support.paths import REPO
 from test.support.rosutil import NodeProcess
+from test.system.test_layering import LAYER
 
 COLCON = Path(sys.executable).with_name('colcon')
 
@@ -37,6 +38,10 @@ def test_colcon_installs_executables_config_and_the_package_marker(installed):
     assert (share / 'config' / 'foxglove' / 'phri_gripper.json').exists()
     assert (share / 'config' / 'rviz' / 'phri_gripper.rviz').exists()
     assert (installed / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'phri_gripper').exists()
+    # every runtime package, as a package (the venv's editable install would hide a missing one)
+    site = next((installed / 'lib').glob('python3*/site-packages'))
+    missing = [package for package in LAYER if not (site / package / '__init__.py').exists()]
+    assert not missing, f'not installed: {missing}'
 
 
 @pytest.mark.parametrize('executable, ready', [
