@@ -91,3 +91,16 @@ SERVO_STATUS = 'servo_status'          # std_msgs/Int8: MoveIt Servo's StatusCod
 # (gripper_driver, backend sim, sim_profile topic), and where they pull it to.
 PERSON_WRENCH = 'person/wrench'        # WrenchStamped in gripper_link
 PERSON_TARGET = 'person/target'        # PoseStamped in the arm's base frame
+
+# The type each topic of the contract carries, as bags name them (docs/interface.md).
+_JOINT_STATE = 'sensor_msgs/msg/JointState'
+_WRENCH, _POSE, _BOOL = 'geometry_msgs/msg/WrenchStamped', 'geometry_msgs/msg/PoseStamped', 'std_msgs/msg/Bool'
+TOPIC_TYPES = {
+    JOINT_STATES: _JOINT_STATE, ACTUATOR_CURRENT: _JOINT_STATE, ACTUATOR_PWM: _JOINT_STATE,
+    GRIP_CMD: _JOINT_STATE, CONTACT_FORCES: _JOINT_STATE, ARM_JOINT_STATES: _JOINT_STATE,
+    INTERACTION_WRENCH: _WRENCH, GROUND_TRUTH_WRENCH: _WRENCH, BASELINE_WRENCH: _WRENCH, PERSON_WRENCH: _WRENCH,
+    GROUND_TRUTH_LIMB_POSE: _POSE, LIMB_POSE: _POSE, ARM_POSE: _POSE, PERSON_TARGET: _POSE,
+    TWIST_CMD: 'geometry_msgs/msg/TwistStamped', INTENT: 'geometry_msgs/msg/Vector3Stamped',
+    ENABLING_DEVICE: _BOOL, PROTECTIVE_STOP: _BOOL, SERVO_STATUS: 'std_msgs/msg/Int8',
+    DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+}

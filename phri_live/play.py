@@ -6,11 +6,13 @@ way), at their log times scaled by `--rate`, on publishers with each topic's rec
 `CLOCK_RATE` in between, so a node with `use_sim_time:=true` reads a recorded stamp
 against the time it was recorded: the checks on stamp age hold on replay as they did live.
 
-A complete bag is read with `rosbags`; a recording cut short (no metadata.yaml, or an MCAP
-file without its summary) is salvaged up to its last complete message
-(`phri_tools.salvage`), with a line saying so. A bag from another gripper than `--gripper`
-(its joint_states name other joints) or a corrupt one is a one-line error, before anything
-is published.
+A complete bag is read with `rosbags` while it plays, chunk by chunk, so the first message
+goes out as soon as the publishers are matched, whatever the bag's size; a recording cut
+short (no metadata.yaml, or an MCAP file without its summary) is salvaged up to its last
+complete message (`phri_tools.salvage`), with a line saying so. A bag from another gripper
+than `--gripper` (its joint_states name other joints) is a one-line error before anything is
+published; a corrupt one stops the play where the damage begins, with a one-line error
+saying how much was played.
 """
 import signal
 import sys
@@ -237,9 +239,6 @@ def run(args) -> int:
     missing_types = sorted({bag.topics[t].msgtype for t in selected if message_class(bag.topics[t].msgtype) is None})
     if missing_types:
         raise BagError(f'{bag.path}: message types not installed here: {", ".join(missing_types)}')
-    # Read it all once before publishing anything: a corrupt bag fails here, not half-played.
-    for _ in bag.messages(selected):
-        pass
     if bag.note:
         print(bag.note, file=sys.stderr, flush=True)
     return _play(bag, selected, args)
@@ -315,6 +314,8 @@ def _play(bag: OpenedBag, selected: set, args) -> int:
             _acknowledged(publisher, args.wait)
         print(f'{bag.path}: played {sent} messages on {len(selected)} topics in '
               f'{time.monotonic() - started:.1f} s (rate {args.rate:g})', flush=True)
+    except BagError as exc:
+        raise BagError(f'{exc} (after {sent} messages played)') from exc
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)

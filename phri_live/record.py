@@ -2,8 +2,11 @@
 
 Records serialized messages as they arrive (rclpy raw subscriptions: nothing is
 deserialized), logged at their receive time by the node's clock, into MCAP / CDR with each
-connection's offered QoS, as `ros2 bag record` would. Topics are looked up by type as they
-appear on the graph, so one started before the nodes records them all.
+connection's offered QoS, as `ros2 bag record` would. A topic of the contract (named, or
+under the namespace by default) is subscribed at once, by the type the contract fixes, so a
+driver started after the recorder loses nothing to the recorder's discovery; its bag
+connection is made at its first message, with the QoS its publishers offer. Other topics are
+looked up by type as they appear on the graph, so one started before the nodes records them all.
 
 The bag is written beside its target as `.NAME.partial/` and renamed to NAME only when it
 is complete, metadata last: a recording that was killed or lost power never looks
@@ -231,6 +234,9 @@ class Recorder:
         self.prefix = namespace.rstrip('/') + '/'
         self.subscriptions = {}
         self.refused: set[str] = set()
+        self.at_once: set[str] = set()         # subscribed before their first message came
+        for topic, msgtype in self.contract_topics().items():
+            self._subscribe_at_once(topic, msgtype)
         self.discover()
         self.discovery_timer = node.create_timer(DISCOVERY_PERIOD, self.discover)
 
@@ -239,14 +245,57 @@ class Recorder:
             return topic in self.wanted
         return topic.startswith(self.prefix) or topic == names.DIAGNOSTICS
 
+    def contract_topics(self) -> dict[str, str]:
+        """The chosen topics whose type the contract fixes: topic -> type."""
+        fixed = {names.DIAGNOSTICS: names.TOPIC_TYPES[names.DIAGNOSTICS]}
+        fixed.update({self.prefix + t: kind for t, kind in names.TOPIC_TYPES.items() if not t.startswith('/')})
+        return {topic: kind for topic, kind in fixed.items() if self.chosen(topic)}
+
+    def _subscribe_at_once(self, topic: str, msgtype: str):
+        """Subscribed before any publisher shows, as the contract's publishers offer (RELIABLE,
+        VOLATILE); the connection is added at the first message, with the QoS offered then.
+        Each publisher matched is said: from then on nothing it sends is lost to discovery."""
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        from msg_conventions.ros import contract_qos
+        cls = message_class(msgtype)
+        if cls is None:
+            return                  # looked up on the graph instead, and refused there with the reason
+        clock, bag, node = self.node.get_clock(), self.bag, self.node
+        contract = offered_qos(contract_qos())
+
+        def on_message(raw, topic=topic):
+            if topic not in bag.topics:
+                offered = [offered_qos(i.qos_profile) for i in node.get_publishers_info_by_topic(topic)]
+                bag.add_topic(topic, msgtype, offered or [contract])
+            bag.write(topic, clock.now().nanoseconds, raw)
+
+        def on_matched(info, topic=topic):
+            if info.current_count_change > 0:
+                self.say(f'{topic}: a publisher matched ({info.current_count} now)')
+
+        self.subscriptions[topic] = self.node.create_subscription(
+            cls, topic, on_message, recording_qos([contract]), raw=True,
+            event_callbacks=SubscriptionEventCallbacks(matched=on_matched))
+        self.at_once.add(topic)
+        self.say(f'recording {topic} ({msgtype})')
+
     def discover(self):
         for topic, types in self.node.get_topic_names_and_types():
+            if topic in self.at_once and topic not in self.bag.topics and self._best_effort(topic):
+                # a publisher off the contract, which a reliable subscription does not match
+                self.node.destroy_subscription(self.subscriptions.pop(topic))
+                self.at_once.discard(topic)
             if topic in self.subscriptions or topic in self.refused or not self.chosen(topic):
                 continue
             reason = self._subscribe(topic, types)
             if reason:
                 self.refused.add(topic)
                 self.say(f'not recording {topic}: {reason}', file=sys.stderr)
+
+    def _best_effort(self, topic: str) -> bool:
+        return any(offered_qos(i.qos_profile).reliability == QosReliability.BEST_EFFORT
+                   for i in self.node.get_publishers_info_by_topic(topic))
 
     def _subscribe(self, topic: str, types: list[str]) -> str:
         if len(types) != 1:

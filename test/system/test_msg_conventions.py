@@ -1,10 +1,13 @@
 """The contract in code: joint names, JointState <-> arrays, exact-stamp pairing."""
+import re
+
 import numpy as np
 import pytest
 
 from msg_conventions import names
 from msg_conventions.joints import JointError, JointLayout
 from msg_conventions.pairing import StampPairer, pair_indices
+from test.support.paths import REPO
 
 
 def test_joint_names_follow_the_contract():
@@ -68,3 +71,10 @@ def test_values_at_matching_stamps_nan_elsewhere():
     out = values_at(np.array([5, 6, 7]), np.array([7, 5]), np.array([[70.0, 71.0], [50.0, 51.0]]))
     np.testing.assert_array_equal(out[[0, 2]], [[50.0, 51.0], [70.0, 71.0]])
     assert np.isnan(out[1]).all()
+
+
+def test_every_topic_type_is_the_interface_documents():
+    rows = re.findall(r'^\| `([a-z_/]+)` \| (\w+)/(\w+) \|', (REPO / 'docs' / 'interface.md').read_text(), re.M)
+    documented = {topic: f'{package}/msg/{kind}' for topic, package, kind in rows}
+    assert documented == {t: kind for t, kind in names.TOPIC_TYPES.items() if t != names.DIAGNOSTICS}
+    assert names.TOPIC_TYPES[names.DIAGNOSTICS] == 'diagnostic_msgs/msg/DiagnosticArray'

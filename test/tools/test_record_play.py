@@ -97,8 +97,8 @@ def test_record_loses_nothing_another_subscriber_sees_and_closes_on_ctrl_c(tmp_p
                                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     recorder = Phri('record', out)
     try:
-        assert recorder.wait_for(f'recording {names.bag_topic(names.JOINT_STATES)} '), recorder.text()
-        assert recorder.wait_for(f'recording {names.bag_topic(names.ACTUATOR_CURRENT)} '), recorder.text()
+        for topic in (names.JOINT_STATES, names.ACTUATOR_CURRENT):       # matched on both sides
+            assert recorder.wait_for(f'{names.bag_topic(topic)}: a publisher matched'), recorder.text()
         assert probe.wait_until(lambda: js.get_subscription_count() >= 2 and current.get_subscription_count() >= 1)
         # While it records, the target does not exist: only the partial recording beside it.
         assert not out.exists() and partial_path(out).is_dir()
@@ -136,12 +136,36 @@ def test_record_loses_nothing_another_subscriber_sees_and_closes_on_ctrl_c(tmp_p
     assert meta['topic_metadata']['offered_qos_profiles'][0]['reliability'] == 'reliable'
 
 
+def test_named_topics_of_the_contract_are_subscribed_before_any_publisher_appears(tmp_path, probe):
+    out = tmp_path / 'early'
+    topic = names.bag_topic(names.JOINT_STATES)
+    recorder = Phri('record', out, names.JOINT_STATES, names.ACTUATOR_PWM)
+    try:
+        assert recorder.wait_for(f'recording {topic} (sensor_msgs/msg/JointState)'), recorder.text()
+        # No publisher exists yet, and the graph already holds the recorder's subscription:
+        # a driver started now is matched by discovery alone, as by any other subscriber.
+        assert probe.node.count_publishers(topic) == 0
+        assert probe.wait_until(lambda: probe.node.count_subscribers(topic) >= 1)
+        js = probe.node.create_publisher(JointState, names.JOINT_STATES, contract_qos())
+        assert recorder.wait_for(f'{topic}: a publisher matched (1 now)'), recorder.text()
+        assert probe.wait_until(lambda: js.get_subscription_count() >= 1)
+        publish_paced([js], 50, 200.0)
+        assert js.wait_for_all_acked()
+    finally:
+        assert recorder.finish() == 0, recorder.text()
+    recorded = [deserialize_message(raw, JointState) for _, raw in bag_messages(out, topic)]
+    assert recorded == [joint_state(i) for i in range(50)]
+    with Reader(out) as reader:           # only what came is in the bag, with the QoS offered
+        (conn,) = reader.connections
+        assert conn.topic == topic and conn.ext.offered_qos_profiles[0].reliability.name == 'RELIABLE'
+
+
 def test_record_splits_by_size_and_stops_at_its_duration(tmp_path, probe):
     js = probe.node.create_publisher(JointState, names.JOINT_STATES, contract_qos())
     split = tmp_path / 'split'
     recorder = Phri('record', split, names.JOINT_STATES, '--max-size', '20K', '--split')
     try:
-        assert recorder.wait_for('recording /gripper/joint_states '), recorder.text()
+        assert recorder.wait_for('/gripper/joint_states: a publisher matched'), recorder.text()
         assert probe.wait_until(lambda: js.get_subscription_count() >= 1)
         publish_paced([js], 300, 500.0)
         assert js.wait_for_all_acked()
@@ -165,7 +189,7 @@ def test_a_killed_recording_never_looks_complete_and_still_plays(tmp_path, probe
     js = probe.node.create_publisher(JointState, names.JOINT_STATES, contract_qos())
     recorder = Phri('record', out, names.JOINT_STATES)
     try:
-        assert recorder.wait_for('recording /gripper/joint_states '), recorder.text()
+        assert recorder.wait_for('/gripper/joint_states: a publisher matched'), recorder.text()
         assert probe.wait_until(lambda: js.get_subscription_count() >= 1)
         publish_paced([js], 100, 200.0)
         partial = partial_path(out)
@@ -282,16 +306,26 @@ def test_play_refuses_another_grippers_bag_and_a_corrupt_one_in_one_line(tmp_pat
     assert cli.main(['synth', '--gripper', 'uma_2f_rigid', '--duration', '1', str(two_finger)]) == 0
     capsys.readouterr()
     assert 'another gripper than taislab_4f_compliant' in _one_line_error(capsys, ['play', str(two_finger)])
+    junk = tmp_path / 'junk.mcap'
+    junk.write_bytes(b'not a bag at all')
+    assert 'not an MCAP file' in _one_line_error(capsys, ['play', str(junk)])
+    assert 'no such bag' in _one_line_error(capsys, ['play', str(tmp_path / 'missing')])
 
+
+def test_a_corrupt_bag_plays_up_to_the_damage_then_stops_in_one_line(tmp_path, probe, capsys):
     corrupt = tmp_path / 'corrupt'
     shutil.copytree(REAL_BAGS / 'interT2', corrupt)
     mcap = corrupt / 'interT2.mcap'
     data = bytearray(mcap.read_bytes())
     data[len(data) // 3:len(data) // 3 + 4096] = bytes(4096)      # a zeroed block mid-file
     mcap.write_bytes(bytes(data))
-    # Refused before anything is published: the whole bag is read once first.
-    assert f'{corrupt}: corrupt: ' in _one_line_error(capsys, ['play', str(corrupt)])
-    junk = tmp_path / 'junk.mcap'
-    junk.write_bytes(b'not a bag at all')
-    assert 'not an MCAP file' in _one_line_error(capsys, ['play', str(junk)])
-    assert 'no such bag' in _one_line_error(capsys, ['play', str(tmp_path / 'missing')])
+    topic = names.bag_topic(names.JOINT_STATES)
+    intact = [raw for _, raw in bag_messages(REAL_BAGS / 'interT2', topic)]
+    _, received = _collect(probe, names.JOINT_STATES)
+    # Read as it plays: what comes before the damage goes out, then one line and exit 2.
+    error = _one_line_error(capsys, ['play', str(corrupt), '--topics', topic, '--rate', '50', '--wait', '20'])
+    assert f'{corrupt}: corrupt: ' in error and 'messages played)' in error
+    played = int(error.split('(after ')[1].split()[0])
+    assert 0 < played < len(intact)
+    assert probe.wait_until(lambda: len(received) >= played, timeout=10)
+    assert [raw for _, raw in received] == intact[:played]
