@@ -1,4 +1,5 @@
-# phri_gripper: the two commands are `make demo` (the main job) and `make test`.
+# phri_gripper: the two commands are `make demo` (the main job) and `make test`; `make check`
+# is the quick inner loop while editing.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -7,7 +8,9 @@ STAMP := $(VENV)/.installed
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 
-.PHONY: venv test lint demo bench models mutation fuzz clean
+.PHONY: venv test check lint demo bench models mutation fuzz clean
+# Test processes (pytest-xdist workers) for `make test` and `make check`: the machine's two cores.
+JOBS ?= 2
 
 venv: $(STAMP)
 
@@ -21,8 +24,16 @@ $(STAMP): requirements.lock setup.py setup.cfg
 	for exe in $(VENV)/lib/phri_gripper/*; do ln -sf "../lib/phri_gripper/$$(basename $$exe)" $(VENV)/bin/; done
 	touch $(STAMP)
 
+# Everything, as CI runs it: lint, the tests on JOBS workers (a file's tests stay on one, with
+# its fixtures; each worker on a DDS domain of its own: test/conftest.py), then the tests
+# marked `serial` (timing, load) alone.
 test: lint
-	$(PY) -m pytest -q test
+	$(PY) -m pytest -q -n $(JOBS) --dist loadfile -m 'not serial' test
+	$(PY) -m pytest -q -m serial test
+
+# Lint and the core tests (no ROS, no process started: test/support/selection.py), in about a minute.
+check: lint
+	$(PY) -m pytest -q -n $(JOBS) --dist loadfile $$($(PY) -m test.support.selection)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -38,6 +38,7 @@
        after rosdep install, pip install rosbags==0.11.9 (README.md, "On a robot PC") -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-hypothesis</test_depend>
 
   <export>

@@ -3,7 +3,12 @@ import os
 import random
 
 # Set before anything imports rclpy, and inherited by every node process a test starts.
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(100, 200)))
+# Under `pytest -n N` (make test) each worker process gets a domain of its own: the run's
+# domain plus 1 + its number, so two workers' nodes never meet.
+os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(100, 190)))
+if os.environ.get('PYTEST_XDIST_WORKER', '').startswith('gw'):
+    os.environ['ROS_DOMAIN_ID'] = str(int(os.environ['ROS_DOMAIN_ID']) + 1
+                                      + int(os.environ['PYTEST_XDIST_WORKER'][2:]))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 os.environ.setdefault('PYTHONUNBUFFERED', '1')
@@ -27,7 +32,13 @@ def frame_device(tmp_path_factory):
 
 
 def pytest_collection_modifyitems(config, items):
-    """Under `make mutation`, a mutant meets only its module's fast tests (test/support/mutation.py)."""
+    """Marks the tests that run alone (`-m serial`, test/support/selection.py); under
+    `make mutation`, a mutant meets only its module's fast tests (test/support/mutation.py)."""
+    from test.support.paths import REPO
+    from test.support.selection import SERIAL
+    for item in items:
+        if item.path.is_relative_to(REPO) and item.path.relative_to(REPO).as_posix() in SERIAL:
+            item.add_marker(pytest.mark.serial)
     mutant = os.environ.get('MUTANT_UNDER_TEST', '')
     if '__mutmut_' not in mutant:
         return
