@@ -1,16 +1,20 @@
 """`phri record` and `phri play` at 500 Hz: is anything lost, and how true is the replay's timing.
 
-    .venv/bin/python -m bench.record [--rate 500] [--seconds 20]
+    .venv/bin/python -m bench.record [--rate 500] [--seconds 20] [--play-messages 100000]
 
 Writes bench/results/record.md. Three processes: a publisher (this module with
 `--publisher`: joint_states, actuator_current and actuator_pwm at RATE, the contract's QoS,
 sequence numbers in the stamps; it ends only when every subscriber has acknowledged every
 message), `phri record` with its default topics, and this process, another subscriber that
 counts what it sees. Then `phri play` of that bag into this process: the arrival times
-against the recorded log times.
+against the recorded log times. Then a user's session: `phri record OUT joint_states`
+started first, the driver (simulated gripper) after it: how much of what the driver
+published is in the bag. Last, `phri play` of a bag of PLAY_MESSAGES messages: how soon
+the first one arrives, and how long the whole play takes against the bag's span.
 """
 import argparse
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -74,10 +78,10 @@ class Counter:
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('bench_counter', namespace='/gripper', context=self.context)
-        self.arrivals = {t: [] for t in TOPICS}
+        self.reset()
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.subs = [self.node.create_subscription(
-            JointState, t, lambda m, t=t: self.arrivals[t].append(time.monotonic()), qos, raw=True)
+            JointState, t, lambda m, t=t: self._on(t), qos, raw=True)
             for t in TOPICS]
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -90,8 +94,13 @@ class Counter:
         except Exception:
             pass
 
+    def _on(self, topic):
+        self.arrivals[topic].append(time.monotonic())
+        self.wall[topic].append(time.time())
+
     def reset(self):
         self.arrivals = {t: [] for t in TOPICS}
+        self.wall = {t: [] for t in TOPICS}
 
     def close(self):
         import rclpy
@@ -139,15 +148,81 @@ def play_timing(bag: Path, counter: Counter):
     return len(log), len(arrivals), np.abs(error)
 
 
+class DriverReports:
+    """The driver's `samples_published` from its /diagnostics, with the wall time received."""
+
+    def __init__(self, counter: Counter):
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.last = None          # (wall time ns, samples published)
+        counter.node.create_subscription(DiagnosticArray, '/diagnostics', self._on, 100)
+
+    def _on(self, array):
+        for status in array.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if 'samples_published' in values:
+                self.last = (time.time_ns(), int(values['samples_published']))
+
+
+def late_driver_run(seconds: float, bag: Path, counter: Counter) -> dict:
+    """`phri record OUT joint_states` first, then the driver (sim backend, 100 Hz): of what
+    the driver had published at its last report, how much the bag holds by then."""
+    from rosbags.rosbag2 import Reader
+    reports = DriverReports(counter)
+    counter.reset()
+    recorder = subprocess.Popen(phri('record', str(bag), 'joint_states'), cwd=REPO, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+    time.sleep(3.0)           # the recorder up and waiting, as a user starts it before the driver
+    driver = subprocess.Popen([sys.executable, '-m', 'gripper_driver.node', '--ros-args', '-r', '__ns:=/gripper',
+                               '-p', 'diagnostics_period:=0.1'], cwd=REPO, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.STDOUT)
+    time.sleep(seconds)
+    driver.send_signal(signal.SIGINT)
+    driver.wait(30)
+    recorder.send_signal(signal.SIGINT)
+    output = recorder.communicate(timeout=60)[0]
+    report_ns, published = reports.last
+    with Reader(bag) as reader:
+        log = [t for _, t, _ in reader.messages()]
+    return {'published': published, 'in_bag': sum(t <= report_ns for t in log),
+            'seen': sum(t * 1e9 <= report_ns for t in counter.wall['joint_states']),
+            'output': output}
+
+
+def play_start(messages: int, tmp: Path, counter: Counter) -> dict:
+    """A bag of `messages` JointStates on the three topics, 12 s long, played by `phri play`:
+    the seconds from its start to the first message here, and to its end."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from phri_tools.bagio import TYPESTORE
+    from phri_tools.synth import _joint_state
+    bag = tmp / 'play_start'
+    span_ns = 12 * 10**9
+    raw = _joint_state(10**18, 'gripper_link', JOINTS, [0.1] * len(JOINTS))
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = [writer.add_connection(f'/gripper/{t}', 'sensor_msgs/msg/JointState', typestore=TYPESTORE)
+                 for t in TOPICS]
+        for i in range(messages):
+            writer.write(conns[i % len(conns)], 10**18 + i * span_ns // messages, raw)
+    counter.reset()
+    start = time.monotonic()
+    subprocess.run(phri('play', str(bag)), cwd=REPO, check=True, capture_output=True)
+    ended = time.monotonic() - start
+    arrivals = sorted(t for a in counter.arrivals.values() for t in a)
+    return {'span': span_ns * 1e-9 * (messages - 1) / messages, 'first': arrivals[0] - start,
+            'ended': ended, 'received': len(arrivals)}
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--rate', type=float, default=500.0)
     parser.add_argument('--seconds', type=float, default=20.0)
+    parser.add_argument('--play-messages', type=int, default=100_000)
     parser.add_argument('--publisher', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.publisher:
         return publish(args.rate, args.seconds, subscribers=2)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(201, 230)))
     counter = Counter()
     try:
         with tempfile.TemporaryDirectory() as tmp:
@@ -156,6 +231,8 @@ def main(argv=None):
             seen = {t: len(a) for t, a in counter.arrivals.items()}
             counts = bag_counts(bag)
             played, received, error = play_timing(bag, counter)
+            late = late_driver_run(10.0, Path(tmp) / 'late_driver', counter)
+            start = play_start(args.play_messages, Path(tmp), counter)
     finally:
         counter.close()
     n = int(args.rate * args.seconds)
@@ -172,7 +249,14 @@ def main(argv=None):
               'arrival time against the recorded log time (offset removed): '
               f'p50 {np.percentile(error, 50) * 1e3:.2f} ms, p99 {np.percentile(error, 99) * 1e3:.2f} ms, '
               f'max {error.max() * 1e3:.2f} ms.',
-              '', 'recorder output:', '', '```', *output.strip().splitlines()[-8:], '```']
+              '', 'recorder output:', '', '```', *output.strip().splitlines()[-8:], '```',
+              '', '`phri record OUT joint_states` started 3 s before the driver (simulated gripper, 100 Hz), '
+              f'the driver run 10 s: of the {late["published"]} joint_states it had published at its last '
+              f'report, {late["in_bag"]} are in the bag ({100 * late["in_bag"] / late["published"]:.1f} %); '
+              f'a subscriber of this process, started before both, had {late["seen"]}.',
+              '', f'`phri play` of a bag of {args.play_messages} messages (three JointState topics, '
+              f'{start["span"]:.1f} s): the first message here {start["first"]:.2f} s after the command started, '
+              f'the command done after {start["ended"]:.1f} s, {start["received"]} messages received.']
     write_results('record', 'phri record / phri play at 500 Hz', lines)
     return 0
 
