@@ -195,7 +195,7 @@ def play_start(messages: int, tmp: Path, counter: Counter) -> dict:
 
     from phri_tools.bagio import TYPESTORE
     from phri_tools.synth import _joint_state
-    bag = tmp / 'play_start'
+    bag = tmp / f'play_start_{messages}'
     span_ns = 12 * 10**9
     raw = _joint_state(10**18, 'gripper_link', JOINTS, [0.1] * len(JOINTS))
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
@@ -233,6 +233,7 @@ def main(argv=None):
             played, received, error = play_timing(bag, counter)
             late = late_driver_run(10.0, Path(tmp) / 'late_driver', counter)
             start = play_start(args.play_messages, Path(tmp), counter)
+            small = play_start(100, Path(tmp), counter)
     finally:
         counter.close()
     n = int(args.rate * args.seconds)
@@ -256,7 +257,8 @@ def main(argv=None):
               f'a subscriber of this process, started before both, had {late["seen"]}.',
               '', f'`phri play` of a bag of {args.play_messages} messages (three JointState topics, '
               f'{start["span"]:.1f} s): the first message here {start["first"]:.2f} s after the command started, '
-              f'the command done after {start["ended"]:.1f} s, {start["received"]} messages received.']
+              f'the command done after {start["ended"]:.1f} s, {start["received"]} messages received; '
+              f'a bag of 100 messages: the first {small["first"]:.2f} s after the command started.']
     write_results('record', 'phri record / phri play at 500 Hz', lines)
     return 0
 

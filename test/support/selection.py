@@ -29,6 +29,9 @@ SERIAL = {
     'test/driver/test_driver_sim.py': 'the sim backend keeps its 100 Hz steps',
     'test/driver/test_driver_node.py': 'every 200 Hz frame on all three topics, through a pty',
     'test/tools/test_record_play.py': 'play keeps the recorded timing; replayed stamps younger than 0.1 s',
+    'test/tools/test_demo.py': 'the live demo closes the loop in real time',
+    'test/driver/test_driver_frozen.py': 'a frozen sensor reported within its 0.5 s',
+    'test/system/test_pipeline.py': 'one twist per sample through the pipeline, in real time',
 }
 
 
