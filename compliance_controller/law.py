@@ -245,8 +245,12 @@ class ComplianceLaw:
 
     def _integrate_travel(self, dt: float):
         """The last command, held for dt, moved the arm."""
-        self.position = self.position + self._world_velocity(self.velocity) * dt
-        self.yaw += self.velocity[2] * dt
+        self.travel(self.velocity, dt)
+
+    def travel(self, velocity: np.ndarray, dt: float):
+        """The arm moved at axis `velocity` for dt (the law's own command, or a stop ramp's)."""
+        self.position = self.position + self._world_velocity(velocity) * dt
+        self.yaw += velocity[2] * dt
 
     def _limit_travel(self, velocity: np.ndarray, dt: float) -> np.ndarray:
         """Away from the start no faster than it can still stop at the bound."""

@@ -34,6 +34,10 @@ from .safety import (
     FAULTS,
     IMMEDIATE,
     LATCHED,
+    PAUSED,
+    RESUMABLE,
+    RESUME_WINDOW_OVER,
+    RESUMED,
     RUNNING,
     SAFETY_RANGES,
     STOPPING,
@@ -216,13 +220,18 @@ class ComplianceControllerNode(Node):
             self.published += 1
         sv = self.supervisor
         for cause, detail in sv.events:
-            self.health.log_first(cause, f'{cause}: {detail}')
+            if cause in (RESUMED, RESUME_WINDOW_OVER):      # as often as the stops they end
+                self.get_logger().warning(f'{cause}: {detail}')
+            else:
+                self.health.log_first(cause, f'{cause}: {detail}')
         sv.events.clear()
         if sv.state != self._state:
             was_running, self._state = self._state == RUNNING, sv.state
             if was_running and sv.stop_reason in FAULTS:
                 how = 'zero at once' if sv.stop_reason in IMMEDIATE else 'ramping to zero'
-                self.get_logger().error(f'stop ({sv.stop_reason}): {how}; latched until ~/enable true')
+                after = (f'resumes on fresh input within {sv.limits.resume_window} s, else latched'
+                         if sv.resume_until is not None else 'latched until ~/enable true')
+                self.get_logger().error(f'stop ({sv.stop_reason}): {how}; {after}')
             self.health.publish()
 
     def report(self):
@@ -236,6 +245,9 @@ class ComplianceControllerNode(Node):
             level, message = names.ERROR, f'latched ({sv.stop_reason}): needs ~/enable true'
         elif sv.state == STOPPING:
             level, message = names.WARN, f'stopping ({sv.stop_reason})'
+        elif sv.state == PAUSED:
+            level, message = names.WARN, (f'paused ({sv.stop_reason}): resumes on fresh input for '
+                                          f'{max(sv.resume_until - now, 0.0):.2f} s more, then latches')
         elif sv.state == RUNNING:
             level, message = names.OK, 'running'
         else:
@@ -252,6 +264,7 @@ class ComplianceControllerNode(Node):
         }
         values.update({f'rejected_{cause}': sv.rejected[cause] for cause in FAULTS})
         values.update({f'stops_{cause}': sv.faults[cause] for cause in FAULTS})
+        values.update({f'resumed_{cause}': sv.resumed[cause] for cause in RESUMABLE})
         return level, message, self.get_parameter('gripper').value, values
 
 

@@ -2,12 +2,15 @@
 
 A person's forearm is in the gripper and the arm moves where the wrench says, so nothing
 reaches the law unless it is this controller's input, fresh, finite and within the limits,
-and any fault stops the arm and stays stopped until a person re-arms it.
+and any fault stops the arm and stays stopped until a person re-arms it; only a short
+dropout of the input (stale, never wrong) may resume by itself (paused, below).
 
 States:
 
     disabled --enable (input clean, inside the deadbands)--> running
     running  --fault--> stopping --ramp done--> latched     (a NaN or a limit: latched at once)
+    running  --stale input--> stopping --ramp done--> paused --resume_window over--> latched
+    stopping, paused (stale input) --fresh input within resume_window--> running
     running  --disable--> stopping --ramp done--> disabled
     latched  --enable (input clean, inside the deadbands)--> running
     latched  --disable--> disabled
@@ -20,6 +23,12 @@ States:
   the speed ranges allow. A non-finite wrench or a force or torque beyond its limit skips the
   ramp: a zero twist at once.
 - latched: silent, until ~/enable true (accepted only as from disabled) or false.
+- paused: silent, after a stop for stale input (`RESUMABLE`: no accepted wrench for
+  max_input_age, or a wrench stamped older than it). Fresh input within resume_window of
+  the stop, with the enabling device held, and the law follows again from the velocity
+  it is at (the ramp's, or rest), under its acceleration limits: no ~/enable, no jump.
+  Later, it latches. Any other fault meanwhile latches at once; a stale wrench meanwhile is
+  rejected and counted, not a fault (the dropout is still ending).
 
 Every wrench is judged, in every state, in this order: finite (all six components), frame,
 publisher (one source only), stamp (by the ROS clock: not older than max_input_age, not
@@ -45,6 +54,7 @@ import numpy as np
 from .law import STOP_ANGULAR_DECEL, STOP_LINEAR_DECEL, ComplianceLaw, Range
 
 DISABLED, RUNNING, STOPPING, LATCHED = 'disabled', 'running', 'stopping', 'latched'
+PAUSED = 'paused'
 
 # Causes a wrench is rejected for (in the order they are judged); while running each stops.
 NON_FINITE = 'non_finite_wrench'
@@ -67,6 +77,11 @@ DISABLE = 'disable'
 FAULTS = REJECTIONS + (INPUT_TIMEOUT, CLOCK_JUMP, WRENCH_PUBLISHERS, TWIST_PUBLISHERS, OSCILLATION)
 # Stops without the ramp: the data is garbage, or the person is being hurt.
 IMMEDIATE = (NON_FINITE, FORCE_LIMIT, TORQUE_LIMIT)
+# Stops that are only about time (input late, none of it wrong): fresh input within
+# resume_window resumes; every other fault latches.
+RESUMABLE = (INPUT_TIMEOUT, STAMP_TOO_OLD)
+RESUMED = 'resumed'                    # events (logged each time, as the stops are)
+RESUME_WINDOW_OVER = 'resume_window_over'
 
 # The stop ramp: law.STOP_TIME at most, at law.STOP_LINEAR_DECEL and STOP_ANGULAR_DECEL.
 # [s] a stamp ahead of the clock by more is rejected. Under use_sim_time the clock comes in
@@ -83,6 +98,8 @@ SAFETY_RANGES = {
     'force_limit': Range(5.0, 140.0, 'N', 'a force norm beyond this latches a stop '
                          '(ISO/TS 15066 lower arm: 160 N quasi-static)'),
     'torque_limit': Range(0.1, 6.0, 'N m', 'a torque norm beyond this latches a stop'),
+    'resume_window': Range(0.0, 1.0, 's', 'after a stop for stale input, fresh input within this '
+                           'resumes following (enabling device held); later it latches (0: latch at once)'),
 }
 
 
@@ -91,6 +108,7 @@ class SafetyLimits:
     max_input_age: float = 0.1
     force_limit: float = 60.0
     torque_limit: float = 2.4
+    resume_window: float = 0.5
 
     def __post_init__(self):
         for name, rng in SAFETY_RANGES.items():
@@ -124,6 +142,13 @@ class Ramp:
 
     def done(self, mono: float) -> bool:
         return mono - self.start >= self.duration
+
+    def travel_time(self, mono: float) -> float:
+        """The time at the starting velocity that covers what the ramp travelled by `mono`."""
+        if self.duration <= 0.0:
+            return 0.0
+        t = min(max(mono - self.start, 0.0), self.duration)
+        return t - t * t / (2.0 * self.duration)
 
 
 def ramp_duration(velocity: np.ndarray) -> float:
@@ -175,7 +200,7 @@ class RingingMonitor:
 
 LOOSER_WHEN_HIGHER = ('gain', 'virtual_mass', 'max_linear_speed', 'max_angular_speed',
                       'max_linear_accel', 'max_angular_accel', 'max_input_age', 'force_limit',
-                      'torque_limit', 'max_travel', 'max_travel_angle')
+                      'torque_limit', 'max_travel', 'max_travel_angle', 'resume_window')
 LOOSER_WHEN_LOWER = ('deadband', 'lowpass_cutoff_hz')
 LOOSER_WHEN_ON = ('enabled',)
 LOOSER_EITHER_WAY = ('deadband_release',)   # a stop threshold of the hysteresis: no safe side
@@ -234,6 +259,8 @@ class Supervisor:
         self.graph_faults: dict[str, str] = {}
         self._law_receipt: float | None = None   # previous receipt fed to the law
         self._clock: tuple[int, float] | None = None
+        self.resume_until: float | None = None   # monotonic: a stale-input stop may resume until
+        self.resumed = Counter()         # resumes after a stop for stale input, by its cause
 
     @property
     def enabled(self) -> bool:
@@ -249,6 +276,8 @@ class Supervisor:
             self.faults_seen(CLOCK_JUMP, jump)
             if self.state == RUNNING:
                 stop = self._stop(CLOCK_JUMP, mono)
+            self._forfeit_resume(CLOCK_JUMP)
+        self._expire_resume(mono)
         cause, detail = self._judge(force, torque, frame_id, int(stamp_ns), publisher, ros_ns, mono)
         if cause is not None:
             self.rejected[cause] += 1
@@ -257,10 +286,15 @@ class Supervisor:
             self.events.append((cause, detail))
             if self.state == RUNNING or (self.state == STOPPING and cause in IMMEDIATE):
                 return self._stop(cause, mono)
+            if cause not in RESUMABLE:
+                self._forfeit_resume(cause)
             return stop
         self.consecutive_accepted += 1
+        silence = None if self.last_receipt is None else mono - self.last_receipt
         self.last_stamp, self.last_receipt = int(stamp_ns), mono
         self.latest = np.concatenate([force, torque])
+        if self.state in (STOPPING, PAUSED) and self._may_resume(mono):
+            self._resume(mono, silence)
         if self.state != RUNNING:
             return stop
         dt = 0.0 if self._law_receipt is None else min(mono - self._law_receipt, self.limits.max_input_age)
@@ -310,6 +344,10 @@ class Supervisor:
             self.faults_seen(CLOCK_JUMP, jump)
             if self.state == RUNNING:
                 return self._stop(CLOCK_JUMP, mono)
+            self._forfeit_resume(CLOCK_JUMP)
+        self._expire_resume(mono)
+        if self.graph_faults and self.state != RUNNING:
+            self._forfeit_resume(next(iter(self.graph_faults)))
         if self.state == RUNNING:
             if self.graph_faults:
                 cause = next(iter(self.graph_faults))
@@ -373,13 +411,14 @@ class Supervisor:
             refusal = self.enable_refusal(mono)
             if refusal:
                 return False, f'refused: {refusal}', None
-            cleared = f' (cleared the latched {self.stop_reason} stop)' if self.state == LATCHED else ''
+            cleared = f' (cleared the {self.state} {self.stop_reason} stop)' if self.state in (LATCHED, PAUSED) else ''
             self._arm()
             return True, 'enabled' + cleared, None
         if self.state == DISABLED:
             return True, 'already disabled', None
         if self.state == RUNNING:
             return True, 'disabling: stopping', self._stop(DISABLE, mono, end_state=DISABLED)
+        self.resume_until = None
         if self.state == STOPPING:
             self.ramp.end_state = DISABLED
             return True, 'disabling: stopping', None
@@ -411,6 +450,7 @@ class Supervisor:
         self.ringing.reset()
         self._law_receipt = None
         self.ramp = None
+        self.resume_until = None
         self.state = RUNNING
 
     # Stops ------------------------------------------------------------------------------
@@ -419,8 +459,14 @@ class Supervisor:
             self.faults[reason] += 1
         self.stop_reason = reason
         velocity = self.law.velocity.copy()
+        if self._law_receipt is not None:       # the arm held the last command until now
+            self.law.travel(velocity, max(mono - self._law_receipt, 0.0))
+            self._law_receipt = mono
         if self.ramp is not None and self.ramp.end_state == DISABLED:
             end_state = DISABLED           # a fault while disabling: still disabled after
+        self.resume_until = None
+        if reason in RESUMABLE and end_state == LATCHED and self.limits.resume_window > 0.0:
+            end_state, self.resume_until = PAUSED, mono + self.limits.resume_window
         if reason in IMMEDIATE or not np.any(velocity):
             self.law.velocity[:] = 0.0
             self.ramp = None
@@ -434,9 +480,57 @@ class Supervisor:
         ramp = self.ramp
         if ramp.done(mono):
             self.state, self.ramp = ramp.end_state, None
+            self.law.travel(ramp.velocity, ramp.travel_time(mono))
             self.law.velocity[:] = 0.0
             return Command(np.zeros(6), None, self.stop_reason)
         return Command(self.law.twist(ramp.at(mono)), None, self.stop_reason)
+
+    # Resuming after stale input ------------------------------------------------------------
+    def enabling_device_held(self, mono: float) -> bool:
+        """Whether the person holds the enabling device now: resuming needs it. No device is
+        read yet, so it counts as held."""
+        return True
+
+    def _may_resume(self, mono: float) -> bool:
+        return (self.resume_until is not None and mono <= self.resume_until and not self.graph_faults
+                and (self.ramp is None or self.ramp.end_state == PAUSED) and self.enabling_device_held(mono))
+
+    def _resume(self, mono: float, silence: float | None):
+        """Follow again from the velocity commanded now (the ramp's, or rest): the law's
+        acceleration limits take it from there. The travel bound counts the ramp's motion."""
+        velocity = np.zeros(3)
+        if self.ramp is not None:
+            velocity = self.ramp.at(mono)
+            self.law.travel(self.ramp.velocity, self.ramp.travel_time(mono))
+        self.law.velocity = velocity
+        self._law_receipt, self.ramp, self.resume_until = None, None, None
+        self.resumed[self.stop_reason] += 1
+        self.events.append((RESUMED, f'fresh input after {silence or 0.0:.3f} s without: following again '
+                            f'(the {self.stop_reason} stop, {self.limits.resume_window} s window)'))
+        self.state = RUNNING
+
+    def _forfeit_resume(self, cause: str):
+        """A fault that is not about time during a stale-input stop: it latches."""
+        if self.resume_until is None:
+            return
+        self.resume_until = None
+        self.faults[cause] += 1
+        self.stop_reason = cause
+        if self.state == PAUSED:
+            self.state = LATCHED
+        elif self.state == STOPPING:
+            self.ramp.end_state = LATCHED
+
+    def _expire_resume(self, mono: float):
+        if self.resume_until is None or mono <= self.resume_until:
+            return
+        self.resume_until = None
+        self.events.append((RESUME_WINDOW_OVER, f'no fresh input within resume_window '
+                            f'{self.limits.resume_window} s of the {self.stop_reason} stop: latched'))
+        if self.state == PAUSED:
+            self.state = LATCHED
+        elif self.state == STOPPING:
+            self.ramp.end_state = LATCHED
 
     def _speed_limits(self) -> np.ndarray:
         p = self.law.params

@@ -27,6 +27,7 @@ compliance_controller:
     max_linear_speed: 0.2
     max_travel: 0.3
     max_travel_angle: 0.7853981633974483
+    resume_window: 0.5
     torque_limit: 2.4
     torque_z.deadband: 0.1
     torque_z.enabled: true

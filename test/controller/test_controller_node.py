@@ -218,7 +218,7 @@ def check_stop_ramp(ramp):
         assert np.all(-np.diff(speeds) <= STOP_LINEAR_DECEL * (np.diff(stamps) + 1e-3))
 
 
-def test_stale_input_ramps_to_zero_then_stays_latched(probe):
+def test_stale_input_ramps_to_zero_pauses_then_latches_beyond_the_resume_window(probe):
     stamps = probe.stream(40, fx=10.0)
     probe.replies(stamps)
     start = probe.count()
@@ -226,6 +226,9 @@ def test_stale_input_ramps_to_zero_then_stays_latched(probe):
     check_stop_ramp(ramp)
     assert all(stamp_to_ns(m.header.stamp) > stamps[-1] for m in ramp)
     assert len(probe.since(start)) == len(ramp)
+    paused = probe.report(lambda v: v['state'] == 'paused')
+    assert paused['stop_reason'] == 'input_timeout' and 'resumes on fresh input' in paused['_message']
+    probe.report(lambda v: v['state'] == 'latched')               # resume_window (0.5 s) over
     probe.stream(30, fx=10.0)                                     # fresh input: nothing follows it
     assert len(probe.since(start)) == len(ramp)
     values = probe.report(lambda v: v['state'] == 'latched')
@@ -235,7 +238,6 @@ def test_stale_input_ramps_to_zero_then_stays_latched(probe):
 
 @pytest.mark.parametrize('bad, cause', [
     ({'frame': 'some_other_frame'}, 'wrong_frame'),
-    ({'stamp': -1.0}, 'stamp_too_old'),
     ({'stamp': +1.0}, 'stamp_in_future'),
 ])
 def test_a_rejected_wrench_stops_the_arm_and_is_counted_by_cause(probe, bad, cause):
@@ -252,6 +254,21 @@ def test_a_rejected_wrench_stops_the_arm_and_is_counted_by_cause(probe, bad, cau
     assert values['stop_reason'] == cause
     assert int(values[f'rejected_{cause}']) == int(before[f'rejected_{cause}']) + 1
     assert f'{cause}:' in probe.proc.text()                      # logged (once per cause)
+
+
+def test_a_stale_wrench_stops_the_arm_and_fresh_input_resumes_it(probe):
+    before = probe.latest_report()
+    probe.replies(probe.stream(40, fx=10.0))
+    start = probe.count()
+    probe.publisher.publish(wrench(time.time_ns() - 10**9, fx=10.0))   # a backlog's: 1 s old
+    ramp = probe.wait_zero(start)
+    check_stop_ramp(ramp)
+    stamps = probe.stream(30, fx=10.0)                            # fresh: followed again
+    speeds = [vector(m)[0] for m in probe.replies(stamps)]
+    assert speeds[-1] > speeds[0] >= 0.0
+    values = probe.report(lambda v: v['state'] == 'running')
+    assert int(values['rejected_stamp_too_old']) == int(before['rejected_stamp_too_old']) + 1
+    assert int(values['resumed_stamp_too_old']) == int(before['resumed_stamp_too_old']) + 1
 
 
 @pytest.mark.parametrize('components, cause', [

@@ -24,6 +24,8 @@ from compliance_controller.safety import (
     MAX_STAMP_LEAD,
     NON_FINITE,
     OSCILLATION,
+    PAUSED,
+    RESUME_WINDOW_OVER,
     RUNNING,
     SECOND_PUBLISHER,
     STAMP_IN_FUTURE,
@@ -130,7 +132,6 @@ def test_one_command_per_accepted_wrench_with_its_stamp():
 
 @pytest.mark.parametrize('bad, cause', [
     ({'frame': 'some_other_frame'}, WRONG_FRAME),
-    ({'stamp_ns': 'old'}, STAMP_TOO_OLD),
     ({'stamp_ns': 'future'}, STAMP_IN_FUTURE),
     ({'stamp_ns': 'repeat'}, STAMP_NOT_ADVANCING),
     ({'publisher': b'intruder'}, SECOND_PUBLISHER),
@@ -581,3 +582,153 @@ def test_loosening_reasons_name_the_parameter_and_tightening_the_other_way_is_no
     # a deadband widened from zero and an axis switched off tighten safety
     assert loosening(old, {'force_x.deadband': 1.0, 'force_x.enabled': False}) == []
     assert loosening(old, {'force_x.deadband': 1.0, 'force_x.enabled': False, 'unknown': 3.0}) == []
+
+
+# -- a short dropout is a stop, not a latch --------------------------------------------------
+GAIN_X = ComplianceParams().gain[0]
+ACCEL = ComplianceParams().max_linear_accel
+WINDOW = LIMITS.resume_window
+PUSH = 40.0       # [N] 0.08 m/s: a stop ramp of 26 ms
+
+
+def silence(b, seconds):
+    """No wrench for `seconds` (ticks every 5 ms); the commands published meanwhile."""
+    commands = []
+    end = b.mono + seconds
+    while b.mono + 0.005 <= end + 1e-12:
+        commands.append(b.tick(0.005))
+    return [c for c in commands if c is not None]
+
+
+def assert_follows_again_without_a_jump(b, push, start_speed):
+    """Fresh input under `push`, DT after the last command (`start_speed`): the first command
+    is where the ramp has got to by then (or rest), and from there the speed rises no faster
+    than the law's acceleration limit to the push's velocity."""
+    commands = b.stream(100, push)
+    assert all(c is not None for c in commands) and b.sv.state == RUNNING
+    speeds = np.array([c.twist[0] for c in commands])
+    assert start_speed - STOP_LINEAR_DECEL * DT * (1 + 1e-9) <= speeds[0] <= start_speed
+    assert np.all(np.abs(np.diff(speeds)) <= ACCEL * DT * (1 + 1e-9) + 1e-12)
+    assert speeds[-1] == pytest.approx(GAIN_X * push, rel=1e-3)
+    assert commands[0].stamp_ns == b.ros_ns - 99 * 10**7       # the wrench's own stamp, as running
+
+
+def test_a_dropout_shorter_than_the_window_stops_then_fresh_input_resumes_without_enable():
+    b = Bench()
+    b.running(PUSH)
+    ramp = silence(b, LIMITS.max_input_age + 0.2)       # the stop ramp ran out: paused, silent
+    assert ramp[0].reason == INPUT_TIMEOUT and not np.any(ramp[-1].twist)
+    assert b.sv.state == PAUSED and b.sv.faults[INPUT_TIMEOUT] == 1
+    assert_follows_again_without_a_jump(b, PUSH, 0.0)
+    assert b.sv.resumed[INPUT_TIMEOUT] == 1 and b.sv.events[-1][0] == 'resumed'
+
+
+def test_fresh_input_during_the_stop_ramp_resumes_from_the_ramp_s_velocity():
+    b = Bench()
+    b.running(PUSH)
+    ramp = silence(b, LIMITS.max_input_age + 0.015)      # the ramp is on its way down
+    assert b.sv.state == STOPPING and 0.0 < ramp[-1].twist[0] < GAIN_X * PUSH
+    assert_follows_again_without_a_jump(b, PUSH, ramp[-1].twist[0])
+
+
+def test_the_ramp_s_motion_counts_toward_the_travel_bound_after_a_resume():
+    b = Bench()
+    b.running(PUSH)
+    before, speed = b.sv.law.position[0], b.sv.law.velocity[0]
+    silence(b, LIMITS.max_input_age + 0.2)
+    b.wrench(PUSH)                                      # resumed: the first step has dt 0
+    coasted = speed * (LIMITS.max_input_age + 0.005) + speed ** 2 / (2 * STOP_LINEAR_DECEL)
+    assert b.sv.law.position[0] - before == pytest.approx(coasted, abs=speed * 0.005)
+
+
+@pytest.mark.parametrize('late', [False, True])
+def test_beyond_the_window_it_latches_and_fresh_input_moves_nothing(late):
+    b = Bench()
+    b.running(PUSH)
+    stop_at = b.mono + LIMITS.max_input_age + 0.005     # the tick that finds the silence
+    silence(b, stop_at - b.mono + WINDOW + (0.01 if late else -0.01))
+    commands = b.stream(30, PUSH)
+    if late:
+        assert b.sv.state == LATCHED and all(c is None for c in commands)
+        assert any(cause == RESUME_WINDOW_OVER for cause, _ in b.sv.events)
+        assert not b.sv.resumed
+        ok, message, _ = b.sv.set_enabled(True, b.mono)   # a person re-arms it, as after any latch
+        assert not ok and 'force_x reads' in message
+    else:
+        assert b.sv.state == RUNNING and commands[-1].twist[0] > 0.0
+
+
+def test_a_stale_wrench_is_a_resumable_stop_and_stale_ones_during_the_pause_do_not_latch():
+    b = Bench()
+    b.running(PUSH)
+    old = lambda: b.ros_ns + int(DT * 1e9) - int((LIMITS.max_input_age + 0.05) * 1e9)  # noqa: E731
+    first = b.wrench(PUSH, stamp_ns=old())              # a backlog's wrench: 0.15 s old
+    assert first.reason == STAMP_TOO_OLD and b.sv.state == STOPPING
+    for _ in range(20):                                 # more of the backlog, through the ramp
+        b.wrench(PUSH, stamp_ns=old())
+        b.tick(0.005)
+    assert b.sv.state == PAUSED and b.sv.rejected[STAMP_TOO_OLD] == 21
+    assert_follows_again_without_a_jump(b, PUSH, 0.0)
+    assert b.sv.resumed[STAMP_TOO_OLD] == 1
+
+
+@pytest.mark.parametrize('fault', ['frame', 'nan', 'publisher', 'future', 'force', 'clock', 'graph'])
+@pytest.mark.parametrize('during', [STOPPING, PAUSED])
+def test_a_fault_that_is_not_about_time_during_the_dropout_latches(fault, during):
+    b = Bench()
+    b.running(PUSH)
+    silence(b, LIMITS.max_input_age + (0.03 if during == STOPPING else 0.2))
+    assert b.sv.state == during
+    inject = {
+        'frame': lambda: b.wrench(frame='other'), 'nan': lambda: b.wrench(math.nan),
+        'publisher': lambda: b.wrench(publisher=b'intruder'),
+        'future': lambda: b.wrench(stamp_ns=b.ros_ns + int(0.02e9)),
+        'force': lambda: b.wrench(100.0),
+        'clock': lambda: (b.__setattr__('ros_ns', b.ros_ns + 10**9), b.tick()),
+        'graph': lambda: (b.sv.set_graph(2, 1), b.tick(), b.sv.set_graph(1, 1)),
+    }
+    inject[fault]()
+    silence(b, 0.1)                                     # the ramp, if any, runs out
+    assert all(c is None for c in b.stream(30, PUSH))
+    assert b.sv.state == LATCHED and not b.sv.resumed
+
+
+def test_a_zero_window_latches_as_before():
+    b = Bench(limits=SafetyLimits(resume_window=0.0))
+    b.running(PUSH)
+    silence(b, LIMITS.max_input_age + 0.2)
+    assert b.sv.state == LATCHED
+    assert all(c is None for c in b.stream(30, PUSH))
+
+
+def test_without_the_enabling_device_held_it_does_not_resume():
+    class Released(Supervisor):
+        def enabling_device_held(self, mono):
+            return False
+    b = Bench()
+    b.sv = Released(ComplianceLaw(ComplianceParams()), LIMITS, FRAME)
+    b.running(PUSH)
+    silence(b, LIMITS.max_input_age + 0.2)
+    assert all(c is None for c in b.stream(30, PUSH))
+    silence(b, WINDOW)
+    assert b.sv.state == LATCHED and not b.sv.resumed
+
+
+@pytest.mark.parametrize('during', [STOPPING, PAUSED])
+def test_disable_during_the_dropout_disables_and_fresh_input_does_not_resume(during):
+    b = Bench()
+    b.running(PUSH)
+    silence(b, LIMITS.max_input_age + (0.03 if during == STOPPING else 0.2))
+    assert b.sv.state == during
+    assert b.sv.set_enabled(False, b.mono)[0]
+    assert all(c is None or not np.any(c.twist) or c.reason for c in b.stream(30, PUSH))
+    silence(b, 0.1)
+    assert b.sv.state == DISABLED and not b.sv.resumed
+
+
+def test_enable_during_the_pause_is_refused_for_the_stale_input():
+    b = Bench()
+    b.running(PUSH)
+    silence(b, LIMITS.max_input_age + 0.2)
+    ok, message, _ = b.sv.set_enabled(True, b.mono)     # fresh input would have resumed it
+    assert not ok and 'no wrench accepted for' in message and b.sv.state == PAUSED
