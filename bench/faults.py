@@ -184,8 +184,10 @@ def run_controller_faults():
                 bench.injected_ns = time.time_ns()
                 injected = time.monotonic()
                 inject()
-                keep = name not in ('input stops (estimator dead)',)
-                if keep:    # the estimator goes on with good wrenches: none may be followed
+                # the estimator goes on with good wrenches: none may be followed (after stale
+                # input they would be, within resume_window: bench.chain measures that)
+                keep = name not in ('input stops (estimator dead)', 'stamp 1 s old')
+                if keep:
                     for _ in range(30):
                         ns = time.time_ns()
                         bench.sent.add(ns)
