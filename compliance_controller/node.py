@@ -25,7 +25,7 @@ from msg_conventions.ros import (
     declare_parameters,
     declare_with_descriptor,
     run_node,
-    sample_queue_qos,
+    subscribe_newest,
 )
 from msg_conventions.wire import VectorsWriter, WireError, decode_vectors
 
@@ -107,8 +107,9 @@ class ComplianceControllerNode(Node):
         # twist_cmd and interaction_wrench as bytes (msg_conventions.wire)
         self.twist_wire = VectorsWriter(self.frame_id, 6)
         self.publisher = self.create_publisher(TwistStamped, names.TWIST_CMD, contract_qos())
-        self.subscription = self.create_subscription(
-            WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, sample_queue_qos(), raw=True)
+        # Behind, the controller follows the newest wrench and skips (counts) the older ones.
+        self.newest = subscribe_newest(self, WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, raw=True)
+        self.subscription = self.newest.subscription
         # Resolved once here: in gripper_pipeline the subscription's handle gives way to a direct call.
         self.watched_topics = (self.subscription.topic_name, self.publisher.topic_name)
         self.create_service(SetBool, '~/enable', self.on_enable)
@@ -256,6 +257,7 @@ class ComplianceControllerNode(Node):
         law = sv.law
         values = {
             'state': sv.state, 'stop_reason': sv.stop_reason, 'wrenches_received': self.received,
+            'wrenches_skipped_behind': self.newest.skipped,
             'twists_published': self.published, 'input_rate_hz': f'{rate:.1f}',
             'seconds_since_last_accepted_wrench': 'never' if age is None else f'{age:.3f}',
             'wrench_publishers': self.publishers_seen[0], 'twist_publishers': self.publishers_seen[1],

@@ -25,8 +25,8 @@ from msg_conventions.ros import (
     ns_to_stamp,
     pose_msg,
     run_node,
-    sample_queue_qos,
     sensor_qos_overrides,
+    subscribe_newest,
 )
 from msg_conventions.wire import JointStateData, JointStateWriter, VectorsWriter, WireError, decode_joint_state
 
@@ -93,16 +93,17 @@ class ForceEstimatorNode(Node):
             self.contact_publisher = self.create_publisher(JointState, names.CONTACT_FORCES, contract_qos())
             self.limb_pose = LimbPose(self.contacts.model, param('tare_window'))
             self.limb_pose_publisher = self.create_publisher(PoseStamped, names.LIMB_POSE, contract_qos())
+        # Behind, the estimator works on the newest sample and skips (counts) the older ones.
         if self.estimator.needs_actuators:
             # joint_states and both actuator topics of one sample carry the same stamp.
             self.pairer = StampPairer((names.JOINT_STATES, names.ACTUATOR_CURRENT, names.ACTUATOR_PWM))
-            for topic in self.pairer.streams:
-                self.create_subscription(JointState, topic, partial(self.on_part, topic), sample_queue_qos(),
-                                         qos_overriding_options=sensor_qos_overrides(), raw=True)
+            self.newest = [subscribe_newest(self, JointState, topic, partial(self.on_part, topic),
+                                            qos_overriding_options=sensor_qos_overrides(), raw=True)
+                           for topic in self.pairer.streams]
         else:
             self.pairer = None
-            self.create_subscription(JointState, names.JOINT_STATES, self.on_joint_state, sample_queue_qos(),
-                                     qos_overriding_options=sensor_qos_overrides(), raw=True)
+            self.newest = [subscribe_newest(self, JointState, names.JOINT_STATES, self.on_joint_state,
+                                            qos_overriding_options=sensor_qos_overrides(), raw=True)]
         self.create_service(Trigger, '~/tare', self.on_tare)
         self.health = Health(self, 'estimation', param('diagnostics_period'), self.report)
 
@@ -178,6 +179,11 @@ class ForceEstimatorNode(Node):
                 if np.isfinite(pose).all():      # every finger holds the forearm
                     self.limb_pose_publisher.publish(pose_msg(ns_to_stamp(stamp_ns), self.frame_id, *pose))
 
+    def skipped(self) -> int:
+        """Samples passed over for a newer one: joint_states left waiting in the queue, and
+        those whose actuator parts a newer whole sample overtook."""
+        return self.newest[0].skipped + (self.pairer.superseded if self.pairer else 0)
+
     def drop(self, cause: str, detail: str, count: int = 1):
         self.estimator.reject(cause, count)
         self.last_error = detail
@@ -211,6 +217,7 @@ class ForceEstimatorNode(Node):
         values = {
             'gripper': self.description.name, 'method': self.method, 'filter': self.filter,
             'samples_received': self.received, 'wrenches_published': self.published,
+            'samples_skipped_behind': self.skipped(),
             'input_rate_hz': f'{rate:.1f}',
             'seconds_since_last_sample': 'never' if age is None else f'{age:.3f}',
             'tare_offset': ' '.join(f'{v:.4f}' for v in self.estimator.offset),

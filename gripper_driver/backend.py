@@ -41,6 +41,7 @@ class Sample:
     device_time: float | None = None
     true_wrench: np.ndarray | None = None
     true_limb_pose: np.ndarray | None = None
+    newer: int = 0      # samples read together with this one and after it: the reader is behind
 
 
 @dataclass(frozen=True)

@@ -215,7 +215,8 @@ class SerialLink:
 
     def _received(self, data: bytes, read_ns: int):
         self.bytes_received += len(data)
-        for decoded in self.parser.feed(data):
+        parsed = list(self.parser.feed(data))
+        for i, decoded in enumerate(parsed):
             trailing = len(data) - decoded.end_offset + decoded.n_bytes
             stamp = self.stamps.stamp(int(read_ns - trailing * self.byte_ns), read_ns)
             if stamp is None:
@@ -223,7 +224,8 @@ class SerialLink:
                                        'sample: it stepped back; sample not published')
                 continue
             self.samples += 1
-            sample = Sample(stamp, decoded.joints, decoded.current, decoded.pwm, decoded.device_time)
+            sample = Sample(stamp, decoded.joints, decoded.current, decoded.pwm, decoded.device_time,
+                            newer=len(parsed) - 1 - i)
             try:
                 self.on_sample(sample)
             except Exception as exc:   # a consumer's bug must not kill the link

@@ -126,6 +126,7 @@ class GripperDriverNode(LifecycleNode):
         self.backend_name = self.param('backend') or ('serial' if self.param('port') else 'sim')
         self.description = None
         self.published = 0
+        self.newer_samples_waiting = 0   # of the sample being published (gripper_pipeline reads it)
         self.dropped: dict[str, int] = {}
         self.frozen = FrozenSignal()      # a stuck sensor: bit-identical joints (msg_conventions.frozen)
         self.frozen_samples = 0
@@ -258,6 +259,7 @@ class GripperDriverNode(LifecycleNode):
         try:
             with self._streaming_lock:
                 if self._streaming:
+                    self.newer_samples_waiting = sample.newer
                     self.publish_sample(sample)
         except Exception:
             # Ctrl-C shuts the context down before main() stops the backend: a sample in

@@ -13,7 +13,10 @@ class StampPairer:
 
     `add(stream, stamp_ns, item)` returns the complete tuple (in stream order) when the
     last member of a stamp arrives, else None. At most `max_pending` incomplete stamps
-    are kept; older ones are evicted and counted in `evicted`.
+    are kept; older ones are evicted and counted in `evicted`. When a stamp completes, the
+    incomplete ones older than it are given up: the newest sample is the one that counts
+    (a consumer behind takes the newest of each stream, not always of the same sample).
+    Those that held the first stream's part are counted in `superseded`.
     """
 
     def __init__(self, streams, max_pending: int = 50):
@@ -22,6 +25,7 @@ class StampPairer:
         self.max_pending = max_pending
         self._pending: OrderedDict[int, list] = OrderedDict()
         self.evicted = 0
+        self.superseded = 0
 
     def add(self, stream: str, stamp_ns: int, item):
         if len(self.streams) == 1:
@@ -36,6 +40,8 @@ class StampPairer:
         slots[self._slot[stream]] = item
         if all(s is not None for s in slots):
             del self._pending[stamp_ns]
+            for older in [s for s in self._pending if s < stamp_ns]:
+                self.superseded += self._pending.pop(older)[0] is not None
             return tuple(slots)
         return None
 

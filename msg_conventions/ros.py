@@ -34,6 +34,37 @@ def sample_queue_qos() -> QoSProfile:
     return qos
 
 
+class NewestSample:
+    """The callback of a subscription on the control path: called while more samples wait
+    in its queue (the node fell behind), it takes them all and works on the newest only;
+    the others are counted in `skipped`. Recording keeps every sample: it subscribes on its
+    own. (rclpy's events executor hands a callback one message and no MessageInfo, so the
+    queue is what there is to count by: a stall longer than SAMPLE_QUEUE_DEPTH samples also
+    loses, uncounted here, what the queue could not hold.)"""
+
+    def __init__(self, callback):
+        self.callback = callback
+        self.subscription = None     # None: samples are handed over directly (gripper_pipeline)
+        self.skipped = 0
+
+    def __call__(self, msg):
+        subscription = self.subscription
+        if subscription is not None:
+            with subscription.handle:
+                while (taken := subscription.handle.take_message(subscription.msg_type, subscription.raw)):
+                    msg = taken[0]
+                    self.skipped += 1
+        self.callback(msg)
+
+
+def subscribe_newest(node, msg_type, topic: str, callback, **kwargs) -> NewestSample:
+    """A subscription to a per-sample topic whose callback gets the newest sample waiting
+    (`NewestSample`); kwargs as for create_subscription."""
+    newest = NewestSample(callback)
+    newest.subscription = node.create_subscription(msg_type, topic, newest, sample_queue_qos(), **kwargs)
+    return newest
+
+
 def sensor_qos_overrides() -> QoSOverridingOptions:
     """The standard parameter overrides (reliability, history, depth) for the sensor topics'
     endpoints, e.g. `-p qos_overrides./gripper/joint_states.subscription.reliability:=best_effort`

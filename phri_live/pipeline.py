@@ -14,7 +14,10 @@ reader thread parses a sample, and in the same thread the estimator's callback r
 message, then the controller's callback on the wrench, before each message goes out on DDS;
 no serialisation, no middleware hop, no executor wake-up between them. The callbacks are the
 nodes' own subscription callbacks, so each message is handled exactly as it would be from
-DDS: one twist per wrench, one wrench per valid sample, none skipped or merged.
+DDS: one twist per wrench, one wrench per valid sample. Behind, the same rule as across
+processes holds: when the reader finds several samples in one read, all are published and
+only the newest goes on to the estimator (the others are counted as its skipped samples),
+as a node behind takes the newest from its queue (`msg_conventions.ros.NewestSample`).
 
 Consequences: a joint_states published by another process is not seen by this estimator
 (one gripper, one driver: running a second driver on the same topics is a configuration
@@ -26,7 +29,7 @@ import functools
 import sys
 import threading
 
-from msg_conventions.ros import run_nodes
+from msg_conventions.ros import NewestSample, run_nodes
 
 
 def _locked(callback, lock):
@@ -57,28 +60,36 @@ def connect_in_process(nodes) -> dict[str, int]:
     for node in nodes:
         handed = [s for s in node.subscriptions if producers.get(s.topic_name) == 1]
         for subscription in handed:   # the others are published outside the pipeline: stay on DDS
-            consumers.setdefault(subscription.topic_name, []).append(_locked(subscription.callback, lock))
+            newest = subscription.callback if isinstance(subscription.callback, NewestSample) else None
+            consumers.setdefault(subscription.topic_name, []).append(
+                (_locked(subscription.callback, lock), newest))
+            if newest is not None:
+                newest.subscription = None     # no queue to take from: handed each sample
             node.destroy_subscription(subscription)
         if handed:    # a node that is handed samples: its other callbacks take the same lock
             for entity in (*node.timers, *node.services, *node.subscriptions):
                 entity.callback = _locked(entity.callback, lock)
     for node in nodes:
         for publisher in node.publishers:
-            _hand_off(publisher, consumers)
+            _hand_off(publisher, consumers, node)
         for name in ('create_publisher', 'create_lifecycle_publisher'):
             if hasattr(node, name):
-                setattr(node, name, _creating_handing_off(getattr(node, name), consumers))
+                setattr(node, name, _creating_handing_off(getattr(node, name), consumers, node))
     return {topic: len(callbacks) for topic, callbacks in consumers.items()}
 
 
-def _creating_handing_off(create, consumers):
+def _creating_handing_off(create, consumers, node):
     @functools.wraps(create)
     def create_handing_off(*args, **kwargs):
-        return _hand_off(create(*args, **kwargs), consumers)
+        return _hand_off(create(*args, **kwargs), consumers, node)
     return create_handing_off
 
 
-def _hand_off(publisher, consumers):
+def _hand_off(publisher, consumers, node):
+    """`publisher` calls its consumers' callbacks, then publishes; not for a sample that
+    `node` has a newer one of waiting (`newer_samples_waiting`: the driver's reader found
+    several in one read), which is published only, and counted as skipped by a consumer
+    that takes the newest sample."""
     callbacks = tuple(consumers.get(publisher.topic_name, ()))
     if not callbacks:
         return publisher
@@ -87,8 +98,12 @@ def _hand_off(publisher, consumers):
     def publish_and_hand_off(msg):
         try:
             if getattr(publisher, 'is_activated', True):
-                for callback in callbacks:     # first: the twist's latency is the chain's
-                    callback(msg)
+                behind = getattr(node, 'newer_samples_waiting', 0) > 0
+                for callback, newest in callbacks:     # first: the twist's latency is the chain's
+                    if behind and newest is not None:
+                        newest.skipped += 1
+                    else:
+                        callback(msg)
         finally:
             publish(msg)
     publisher.publish = publish_and_hand_off

@@ -1,8 +1,11 @@
 """Replay a bag's joint_states through a running force_estimator over real DDS.
 
 Used by `phri demo` and the tests. Samples are published at the recording's pace times
-`speed` (speed 0 = as fast as the estimator answers), with at most `window` samples in
-flight, so a loaded machine slows the replay down instead of losing samples.
+`speed` (speed 0 = as fast as the estimator answers), each only once the one before it has
+been answered: an estimator that falls behind works on the newest sample and skips the
+others (docs/chain.md), so a loaded machine slows the replay down instead of losing samples.
+A message that gets no answer (a bad sample) is followed by the next at once: one right
+behind it may be skipped.
 """
 import time
 from dataclasses import dataclass
@@ -73,11 +76,11 @@ class Replayer:
             self.spin_for(0.05)
         return False
 
-    def replay(self, messages, speed: float = 1.0, window: int = 8, expected=None,
+    def replay(self, messages, speed: float = 1.0, expected=None,
                progress=None, settle_timeout: float = 5.0) -> ReplayResult:
         """Publish every message; `expected(i)` says whether message i should be answered."""
         expected = expected or (lambda i: True)
-        sent, answered_goal = [], 0
+        sent, answered_goal = [], len(self.wrenches)     # (this Replayer's earlier replays' too)
         start_wall, start_log = time.monotonic(), messages[0][0] if messages else 0
         for i, (log_time, msg) in enumerate(messages):
             if speed > 0:
@@ -85,7 +88,7 @@ class Replayer:
                 while time.monotonic() < due:
                     self.executor.spin_once(timeout_sec=max(0.0, due - time.monotonic()))
             guard = time.monotonic() + settle_timeout
-            while answered_goal - len(self.wrenches) >= window and time.monotonic() < guard:
+            while answered_goal > len(self.wrenches) and time.monotonic() < guard:
                 self.executor.spin_once(timeout_sec=0.01)
             self.publisher.publish(msg)
             sent.append(stamp_to_ns(msg.header.stamp))

@@ -89,11 +89,31 @@ def _sample(stamp_ns, positions, joint_names=names.joint_names(4)):
 GRASP = [0.45, 1.15, 0.80, 0.47, 1.28, 0.69, 0.53, 1.09, 1.26, 0.48, 1.04, 1.25]
 
 
-def test_bad_samples_are_dropped_counted_and_logged_once(estimator):
+def test_bad_samples_are_dropped_counted_and_logged_once():
     diagnostics = []
-    with Replayer() as replayer:
+    with NodeProcess(NODE, {'gripper': 'taislab_4f_compliant', 'diagnostics_period': 0.05}) as estimator, \
+            Replayer() as replayer:
+        assert estimator.wait_for_output(READY), estimator.text()
         replayer.node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, diagnostics.append, 10)
         assert replayer.wait_for_estimator()
+
+        def report(received: int) -> dict | None:
+            for array in diagnostics:
+                for status in array.status:
+                    values = {kv.key: kv.value for kv in status.values}
+                    if values.get('samples_received') == str(received):
+                        return values
+            return None
+
+        def send(sent: int, data) -> dict:
+            """One message, then its report: the estimator judged it before the next comes
+            (one right behind it would be skipped: the estimator works on the newest)."""
+            replayer.publisher.publish(data)
+            for _ in range(100):
+                replayer.spin_for(0.02)
+                if report(sent):
+                    return report(sent)
+            raise AssertionError(f'no report of {sent} samples received:\n{estimator.text()}')
         nan = list(GRASP)
         nan[4] = math.nan
         inf = list(GRASP)
@@ -102,35 +122,19 @@ def test_bad_samples_are_dropped_counted_and_logged_once(estimator):
         huge[7], wrapped[2] = 1e308, -2147.48      # a corrupt value, an INT32 of µrad: finite, impossible
         stream = [_sample(1, GRASP), _sample(2, nan), _sample(3, inf),
                   _sample(4, GRASP[:-1], names.joint_names(4)[:-1]), _sample(5, GRASP),
-                  _sample(6, huge), _sample(7, wrapped), _sample(8, GRASP)]
-        good = {0, 4, 7}
-        result = replayer.replay([(i, m) for i, m in enumerate(stream)], speed=0.0,
-                                 expected=lambda i: i in good)
-        assert sorted(result.wrenches) == [1, 5, 8]
-        # bytes that are no JointState (cut inside the joint names), then a good sample again
-        replayer.publisher.publish(serialize_message(_sample(9, GRASP))[:40])
-        result = replayer.replay([(9, _sample(10, GRASP))], speed=0.0)
-        assert sorted(result.wrenches) == [1, 5, 8, 10]
-
-        def counts():
-            for array in diagnostics:
-                for status in array.status:
-                    values = {kv.key: kv.value for kv in status.values}
-                    if values.get('samples_received') == '10':
-                        return values
-            return None
-        deadline_values = None
-        for _ in range(40):
-            replayer.spin_for(0.1)
-            deadline_values = counts()
-            if deadline_values:
-                break
-    assert deadline_values is not None, 'no diagnostics with the ten samples'
-    assert deadline_values['dropped_undecodable'] == '1'
-    assert deadline_values['dropped_non_finite'] == '2'
-    assert deadline_values['dropped_missing_joint'] == '1'
-    assert deadline_values['dropped_out_of_range'] == '2'
-    assert deadline_values['wrenches_published'] == '4'
+                  _sample(6, huge), _sample(7, wrapped), _sample(8, GRASP),
+                  serialize_message(_sample(9, GRASP))[:40],      # bytes that are no JointState
+                  _sample(10, GRASP)]
+        for sent, data in enumerate(stream, 1):
+            values = send(sent, data)
+        replayer.spin_for(0.1)
+        assert sorted(replayer.wrenches) == [1, 5, 8, 10]
+        assert values['dropped_undecodable'] == '1'
+        assert values['dropped_non_finite'] == '2'
+        assert values['dropped_missing_joint'] == '1'
+        assert values['dropped_out_of_range'] == '2'
+        assert values['wrenches_published'] == '4' and values['samples_skipped_behind'] == '0'
+        assert estimator.stop() == 0, estimator.text()
     assert estimator.text().count('dropping samples (undecodable)') == 1
     assert estimator.text().count('dropping samples (non_finite)') == 1
     assert estimator.text().count('dropping samples (missing_joint)') == 1

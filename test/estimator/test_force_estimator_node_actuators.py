@@ -114,23 +114,20 @@ def test_current_and_pwm_paired_with_joint_states_drive_the_two_finger_learned_m
         # the node's one-sample path computes what the batch computes, to rounding
         np.testing.assert_allclose(online, offline, rtol=0, atol=1e-9)
 
-        # joint_states without their current and PWM: never estimated, counted once no
-        # partner can come any more (the pairer keeps the latest max_pending stamps). Each is
-        # followed on the same topic by a whole sample, whose wrench shows it was handled;
-        # that sample holds one of the places while its parts arrive, so max_pending - 1
-        # lone ones are still waiting at the end and the rest were given up.
-        pending = StampPairer(()).max_pending
-        later = int(run.stamps_ns[-1]) + 10 ** 9 + np.arange(pending + 12) * int(1e9 / RATE)
+        # joint_states without their current and PWM: never estimated. Each is followed on
+        # the same topic by a whole sample, whose wrench shows it was handled: the newer
+        # whole sample overtakes the lone one, which is given up at once and counted as
+        # skipped (as a node behind skips what a newer sample overtakes), not left waiting.
+        later = int(run.stamps_ns[-1]) + 10 ** 9 + np.arange(StampPairer(()).max_pending + 12) * int(1e9 / RATE)
         for i, stamp in enumerate(later):   # samples of the run: bit-identical ones would be a frozen sensor
             probe.publish(names.JOINT_STATES, stamp, run.joints[i % len(run.joints)])
             for topic in parts:
                 probe.publish(topic, stamp + 1, parts[topic][i % len(run.joints)])
             assert probe.wait_until(lambda s=int(stamp) + 1: s in probe.wrenches, 5.0)
-        given_up = str(len(later) - (pending - 1))
-        report = probe.estimation_report(lambda v: v.get('dropped_unpaired') == given_up, node=node)
+        report = probe.estimation_report(lambda v: v.get('samples_skipped_behind') == str(len(later)), node=node)
 
         assert report['wrenches_published'] == str(len(run.stamps_ns) + len(later))
         assert report['dropped_missing_joint'] == '1'            # the handshake's, and only it
+        assert 'dropped_unpaired' not in report
         assert not any(int(s) in probe.wrenches for s in later)
     assert node.proc.returncode == 0, node.text()
-    assert node.text().count('dropping samples (unpaired)') == 1

@@ -56,6 +56,19 @@ def test_stamp_pairer_matches_exact_stamps_in_any_arrival_order():
     assert pairer.add('current', 11, 'c11') is None   # 11 was evicted, so no pair
 
 
+def test_a_completed_stamp_gives_up_the_older_incomplete_ones_and_keeps_the_newer():
+    pairer = StampPairer(['joints', 'current', 'pwm'])
+    pairer.add('joints', 10, 'j10')                   # a sample the consumer fell behind on
+    pairer.add('current', 11, 'c11')                  # parts of one whose joints it skipped
+    pairer.add('joints', 13, 'j13')                   # one newer than the one that completes
+    for stream in ('joints', 'current', 'pwm'):
+        done = pairer.add(stream, 12, stream)
+    assert done == ('joints', 'current', 'pwm')
+    assert pairer.superseded == 1 and pairer.evicted == 0   # 10 (its joints were taken); 11 uncounted
+    assert pairer.add('current', 10, 'c10') is None and pairer.add('pwm', 10, 'p10') is None
+    assert pairer.add('current', 13, 'c13') is None and pairer.add('pwm', 13, 'p13') == ('j13', 'c13', 'p13')
+
+
 def test_pair_indices_vectorised():
     reference = np.array([5, 6, 7, 8])
     other = np.array([8, 5, 9])

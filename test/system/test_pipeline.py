@@ -28,7 +28,9 @@ class Probe(rosutil.TestNode):
         super().__init__()
         qos = contract_qos()
         qos.depth = 1000            # the test reads every message; the nodes publish with the contract's
-        self.joint_states, self.wrenches, self.twists = [], [], []
+        self.joint_states, self.wrenches, self.twists, self.estimation = [], [], [], []
+        self.node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, lambda a: self.estimation.extend(
+            {kv.key: kv.value for kv in s.values} for s in a.status if s.name.endswith('estimation')), 10)
         self.subscriptions = [
             self.node.create_subscription(JointState, names.JOINT_STATES, self.joint_states.append, qos),
             self.node.create_subscription(WrenchStamped, names.INTERACTION_WRENCH, self.wrenches.append, qos),
@@ -48,7 +50,7 @@ def test_pipeline_is_the_three_nodes_with_every_topic_and_one_twist_per_sample(t
     emulator = V8Emulator(port, v8_degrees_from_bag('bags/real/interT1')[500:], rate=100).start()
     try:
         with Probe() as probe, NodeProcess(PIPELINE, {'protocol': 'taislab_v8', 'port': str(path),
-                                                      'method': 'analytical'}) as pipeline:
+                                                      'method': 'analytical', 'diagnostics_period': 0.1}) as pipeline:
             assert probe.wait_matched(*probe.subscriptions), pipeline.text()
             running = lambda: {n for n, ns in probe.node.get_node_names_and_namespaces() if ns == '/gripper'}  # noqa: E731
             assert probe.wait_until(lambda: set(NODES) <= running()), running()
@@ -73,22 +75,26 @@ def test_pipeline_is_the_three_nodes_with_every_topic_and_one_twist_per_sample(t
 
     joint_states, wrenches, twists = by_stamp(probe.joint_states), by_stamp(probe.wrenches), by_stamp(probe.twists)
     # a window after the tare where the probe heard all three topics: there each sample gave
-    # exactly one of each
+    # exactly one of each, but for those the reader found behind a newer one in one read
+    # (under load), which go on to nothing and are counted as the estimator's skipped ones
     window = sorted(joint_states)[tared + 10:-20]
     assert len(window) > 150
-    assert all(s in wrenches and s in twists for s in window), 'a sample gave no wrench or no twist'
+    skipped = [s for s in window if s not in wrenches]
+    assert len(skipped) <= int(probe.estimation[-1]['samples_skipped_behind']), 'a sample gave no wrench'
+    assert all(s in twists for s in window if s in wrenches), 'a wrench gave no twist'
     inside = lambda stamps: [s for s in stamps if window[0] <= s <= window[-1]]  # noqa: E731
-    assert len(inside(wrenches)) == len(inside(twists)) == len(window), 'a sample gave two'
+    assert len(inside(wrenches)) == len(inside(twists)) == len(window) - len(skipped), 'a sample gave two'
     assert len(probe.twists) == len(twists) and len(probe.wrenches) == len(wrenches)
 
     # the estimate is the estimator core's for that sample (after the tare, the same offset)
     description = load_description('taislab_4f_compliant')
     core = WrenchEstimator(make_model(description, 'analytical'))
     layout = JointLayout(description.n_fingers, core.joint_roles)
+    estimated = [s for s in window if s in wrenches]
     published = np.array([[m.wrench.force.x, m.wrench.force.z, m.wrench.torque.z]
-                          for m in (wrenches[s] for s in window)])
+                          for m in (wrenches[s] for s in estimated)])
     expected = np.array([core.estimate_one(layout.positions(m.name, m.position))
-                         for m in (joint_states[s] for s in window)])
+                         for m in (joint_states[s] for s in estimated)])
     offset = expected[0] - published[0]
     np.testing.assert_allclose(published, expected - offset, atol=1e-9)
 
@@ -135,3 +141,43 @@ def test_pipeline_follows_the_drivers_lifecycle(tmp_path):
         emulator.stop()
         port.close()
     assert 'Traceback' not in pipeline.text(), pipeline.text()
+
+
+def test_lines_the_reader_finds_together_go_on_to_the_estimator_newest_only(tmp_path):
+    """Two lines in one write (a reader behind finds them in one read): both are published,
+    only the newer goes on to the estimator, and the older is counted as skipped."""
+    import os
+    import time
+
+    from phri_live.emulators import v8_line
+    path = tmp_path / 'ttyV8'
+    port = PtyPort(path)
+    every = [v8_line(row) for row in v8_degrees_from_bag('bags/real/interT1')]
+    lines = [line for line, before in zip(every[1:], every) if line != before][:400]   # never frozen
+    try:
+        with Probe() as probe, NodeProcess(PIPELINE, {'protocol': 'taislab_v8', 'port': str(path),
+                                                      'method': 'analytical', 'diagnostics_period': 0.1}) as pipeline:
+            assert probe.wait_matched(*probe.subscriptions), pipeline.text()
+            for line in lines[:200]:                                   # one at a time, until estimating
+                os.write(port.master, line)
+                if probe.wait_until(lambda: len(probe.wrenches) >= 5, 0.02):
+                    break
+            assert len(probe.wrenches) >= 5, pipeline.text()
+            before = (len(probe.joint_states), len(probe.wrenches))
+            time.sleep(0.1)
+            pairs = lines[200:]
+            for k in range(0, len(pairs), 2):
+                os.write(port.master, pairs[k] + pairs[k + 1])
+                time.sleep(0.02)
+            assert probe.wait_until(lambda: len(probe.joint_states) - before[0] == len(pairs), 10), \
+                pipeline.text()
+            probe.wait_until(lambda: False, 0.3)                       # the last reports
+            stamps = sorted(stamp_to_ns(m.header.stamp) for m in probe.joint_states[before[0]:])
+            wrenched = {stamp_to_ns(m.header.stamp) for m in probe.wrenches[before[1]:]}
+            skipped = int(probe.estimation[-1]['samples_skipped_behind'])
+            assert pipeline.stop() == 0, pipeline.text()
+    finally:
+        port.close()
+    assert wrenched <= set(stamps[1::2])                  # only the newer of a pair goes on
+    assert len(wrenched) > len(pairs) // 4                # (a reader late by more merges pairs)
+    assert skipped == len(stamps) - len(wrenched)         # each other one counted as skipped
