@@ -47,6 +47,7 @@ from .safety import (
 )
 
 TICK_PERIOD = 0.005   # [s] staleness, clock and publishers checked, stop ramps published, this often
+CLOCK_READ_TIME = 0.001   # [s] the ROS clock and the monotonic one, read together, within this
 
 READ_ONLY = {
     'gripper': (names.DEFAULT_GRIPPER, 'gripper description (accepted by every node; the '
@@ -189,21 +190,33 @@ class ComplianceControllerNode(Node):
             # judged as a wrench with no finite component: rejected, and a stop if running
             self.health.log_first('undecodable_wrench', f'an interaction_wrench that cannot be read: {exc}')
             stamp_ns, frame_id, values = 0, self.supervisor.wrench_frame, (math.nan,) * 6
-        ros_ns = self.get_clock().now().nanoseconds
+        ros_ns, mono = self.clocks()
         command = self.supervisor.on_wrench(
-            values[:3], values[3:], frame_id, stamp_ns, publisher_id(info), ros_ns, time.monotonic())
+            values[:3], values[3:], frame_id, stamp_ns, publisher_id(info), ros_ns, mono)
         self.emit(command, ros_ns)
 
     def on_tick(self):
         self.publishers_seen = tuple(self.count_publishers(topic) for topic in self.watched_topics)
         self.supervisor.set_graph(*self.publishers_seen)
-        ros_ns = self.get_clock().now().nanoseconds
-        self.emit(self.supervisor.on_tick(ros_ns, time.monotonic()), ros_ns)
+        ros_ns, mono = self.clocks()
+        self.emit(self.supervisor.on_tick(ros_ns, mono), ros_ns)
+
+    def clocks(self) -> tuple[int, float]:
+        """The ROS clock [ns] and the monotonic one [s], read together: the supervisor takes a
+        step of one against the other for a clock jump, so a preemption between the two
+        reads (tens of ms on a loaded machine) must not come between them. Read again if
+        one did (more than 1 ms between two monotonic reads around the ROS clock's)."""
+        for _ in range(3):
+            before = time.monotonic()
+            ros_ns = self.get_clock().now().nanoseconds
+            after = time.monotonic()
+            if after - before < CLOCK_READ_TIME:
+                break
+        return ros_ns, after
 
     def on_enable(self, request, response):
-        ros_ns = self.get_clock().now().nanoseconds
-        response.success, response.message, command = self.supervisor.set_enabled(
-            bool(request.data), time.monotonic())
+        ros_ns, mono = self.clocks()
+        response.success, response.message, command = self.supervisor.set_enabled(bool(request.data), mono)
         if response.success:
             self.get_logger().info(f'~/enable {request.data}: {response.message}')
         else:
