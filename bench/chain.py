@@ -23,6 +23,16 @@ Per-stage breakdown: the same run once more with every node process under
 publish and at each subscription callback's entry, keyed by the sample's stamp. Those hooks
 cost a few µs each, so a breakdown run's total is a little above the plain run's.
 
+Conditions (`--conditions`): `quiet` as above; `load` with one core held by a busy process
+(`python -c 'while True: pass'`, started before the nodes, ended after), as a robot PC's
+other work would; `stall` the same load, and the estimator (the pipeline, in one process)
+stopped with SIGSTOP for `--stall` seconds (0.3) in the middle of the measured lines, then
+let go on with SIGCONT: a long pause or a starved core. A stall row counts the controller's
+own stop twists (stamped within the stall) as no line's twist, and gives the time from
+SIGCONT to the first twist after it (following again). Every row reads the nodes' last
+/diagnostics: the controller's stops and resumes, the samples the estimator and the wrenches
+the controller skipped for a newer one (over the whole stream, warm-up included).
+
 Baseline: the three processes once more, each spinning a SingleThreadedExecutor with
 spin_once(timeout_sec=0.1), as the nodes did before the events executor. Floor: three bare
 rclpy nodes (`bench.chain_bare`) passing the same topics with no computation, `rclpy.spin`
@@ -32,6 +42,7 @@ Writes bench/results/chain.md.
 """
 import argparse
 import json
+import math
 import os
 import random
 import signal
@@ -53,6 +64,7 @@ BAUD = 500000                  # taislab_v8's
 NODE_MODULES = ('gripper_driver.node', 'force_estimator.node', 'compliance_controller.node')
 PIPELINE_MODULE = 'phri_live.pipeline'
 WARMUP_S = 2.0
+BUSY = [sys.executable, '-c', 'while True: pass']      # one core held
 LABELS = {'three': 'three processes', 'one': 'one process (gripper_pipeline)',
           'baseline': 'three processes, SingleThreadedExecutor spin_once (before)',
           'bare': 'floor: three bare rclpy nodes, no computation (bench.chain_bare)'}
@@ -84,6 +96,7 @@ def writer(master_fd: int, rate: float, count: int, out: str):
     sent = np.zeros(count, dtype=np.int64)
     period = 1e9 / rate
     start = time.monotonic_ns() + 20_000_000
+    print('writing', flush=True)       # its start-up (a bag read) can take seconds on a loaded machine
     for i, line in enumerate(lines):
         deadline = start + int(i * period)
         while (delay := deadline - time.monotonic_ns()) > 0:
@@ -94,8 +107,11 @@ def writer(master_fd: int, rate: float, count: int, out: str):
 
 
 def start_writer(master_fd: int, rate: float, count: int, out: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, '-m', 'bench.chain', '--writer', str(master_fd), '--rate', str(rate),
-                             '--count', str(count), '--out', str(out)], pass_fds=[master_fd], cwd=REPO)
+    writer = subprocess.Popen([sys.executable, '-m', 'bench.chain', '--writer', str(master_fd), '--rate', str(rate),
+                               '--count', str(count), '--out', str(out)], pass_fds=[master_fd], cwd=REPO,
+                              stdout=subprocess.PIPE, text=True)
+    writer.stdout.readline()            # the first line is 20 ms away
+    return writer
 
 
 # -- the deployments --------------------------------------------------------------------------
@@ -144,6 +160,9 @@ class Chain:
         qos = contract_qos()
         qos.depth = 1000
         self.twist_sub = self.node.create_subscription(TwistStamped, 'twist_cmd', self.on_twist, qos)
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.reports: list[tuple[float, str, dict]] = []    # (monotonic receipt, task, values)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.spinner = threading.Thread(target=self._spin, daemon=True)
@@ -158,6 +177,17 @@ class Chain:
     def on_twist(self, msg):
         now = time.time_ns()
         self.arrivals.append((now, stamp_to_ns(msg.header.stamp)))
+
+    def on_diagnostics(self, array):
+        for status in array.status:
+            task = status.name.rsplit(': ', 1)[-1]
+            self.reports.append((time.monotonic(), task, {kv.key: kv.value for kv in status.values}))
+
+    def reports_before(self, end: float) -> dict[str, dict]:
+        """Each node's last report received before monotonic `end`. The controller reports
+        every change of state at once, so its stops and resumes up to `end` are all in it;
+        the skipped counts are as of its last periodic report (1 s)."""
+        return {task: values for t, task, values in list(self.reports) if t < end}
 
     def wait_ready(self, timeout: float = 30.0):
         """Discovery done: the controller's services are up and its twist_cmd is matched here."""
@@ -223,11 +253,14 @@ class Chain:
         return codes
 
 
-def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = None) -> dict:
+def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = None,
+            condition: str = 'quiet', stall: float = 0.3) -> dict:
     """One writer streams warm-up and measured lines without a gap (a gap of more than the
-    controller's max_input_age would latch it); the controller is enabled during the warm-up."""
+    controller's max_input_age would stop it); the controller is enabled during the warm-up."""
     from phri_live.emulators import PtyPort
     count, warm = int(rate * seconds), int(rate * WARMUP_S)
+    busy = subprocess.Popen(BUSY) if condition in ('load', 'stall') else None
+    stalled = (0, 0)
     with tempfile.TemporaryDirectory() as tmp:
         port = PtyPort(Path(tmp) / 'ttyChain')
         os.set_blocking(port.master, True)
@@ -236,8 +269,12 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
             chain.wait_ready()
             out = Path(tmp) / 'sent.npy'
             lines = start_writer(port.master, rate, warm + count, out)
+            started = time.monotonic()
             enabled_ns = chain.arm(timeout=WARMUP_S)
             cpu0, wall0 = chain.cpu(), time.monotonic()
+            if condition == 'stall':
+                time.sleep(max(0.0, started + WARMUP_S + seconds / 2 - time.monotonic()))
+                stalled = stall_process(chain.procs[1 if deployment != 'one' else 0], stall)
             if lines.wait() != 0:
                 raise RuntimeError('the writer failed')
             wall1, sent_all = time.monotonic(), np.load(out)
@@ -250,16 +287,27 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
             time.sleep(0.2)
             cpu1 = chain.cpu()
             arrivals = np.array(sorted(chain.arrivals, key=lambda a: a[1]), dtype=np.int64).reshape(-1, 2)
+            # before the stop that the stream's end brings (max_input_age after the last line)
+            reports = chain.reports_before(wall1 + 0.05)
         finally:
             if lines is not None and lines.poll() is None:     # a failed run: the writer would block
                 lines.kill()
                 lines.wait()
             codes = chain.close()
             port.close()
+            if busy is not None:
+                busy.kill()
+                busy.wait()
     sent = sent_all[warm:]
     wire = wire_ns([len(line) for line in lines_for(warm + count)[warm:]], BAUD)
     # the one explicit stop of a stale input is stamped when sent, well after the last sample
     arrivals = arrivals[arrivals[:, 1] <= sent[-1] + 20_000_000]
+    resume_ms = math.nan
+    if condition == 'stall':
+        after = arrivals[arrivals[:, 0] > stalled[1], 0]
+        resume_ms = (after.min() - stalled[1]) / 1e6 if len(after) else math.nan
+        # the controller's stop ramp, stamped by its clock within the stall: no line's twist
+        arrivals = arrivals[(arrivals[:, 1] <= stalled[0]) | (arrivals[:, 1] >= stalled[1])]
     index = match_lines(sent, wire, arrivals[:, 1])
     ok = index >= 0
     gave = np.zeros(count, bool)
@@ -271,7 +319,26 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
                 cpu_s=float(cpu.sum()), cpu_by_process=cpu.tolist(), wall_s=wall1 - wall0,
                 cpu_lines=rate * (wall1 - wall0),
                 exit_codes=codes, sent=sent, stamps=arrivals[ok, 1], arrival_ns=arrivals[ok, 0],
-                line_index=index[ok])
+                line_index=index[ok], condition=condition, stall=stall, resume_ms=resume_ms,
+                **diagnosed(reports))
+
+
+def stall_process(proc: subprocess.Popen, seconds: float) -> tuple[int, int]:
+    """SIGSTOP `proc` for `seconds`, then SIGCONT; CLOCK_REALTIME of the two."""
+    proc.send_signal(signal.SIGSTOP)
+    stopped = time.time_ns()
+    time.sleep(seconds)
+    proc.send_signal(signal.SIGCONT)
+    return stopped, time.time_ns()
+
+
+def diagnosed(reports: dict) -> dict:
+    """The controller's stops and resumes, what the estimator and the controller skipped."""
+    ctl, est = reports.get('compliance', {}), reports.get('estimation', {})
+    total = lambda values, prefix: sum(int(v) for k, v in values.items() if k.startswith(prefix))  # noqa: E731
+    stops = {k[len('stops_'):]: int(v) for k, v in ctl.items() if k.startswith('stops_') and int(v)}
+    return dict(stops=stops, resumed=total(ctl, 'resumed_'), state=ctl.get('state', '?'),
+                skipped=(int(est.get('samples_skipped_behind', 0)), int(ctl.get('wrenches_skipped_behind', 0))))
 
 
 # -- per-stage breakdown ----------------------------------------------------------------------
@@ -309,8 +376,15 @@ def traced_run(deployment: str, rate: float, seconds: float) -> tuple[dict, list
 
 # -- report -----------------------------------------------------------------------------------
 
-HEADER = ['| deployment | rate (achieved) | p50 ms | p99 ms | max ms | lines that gave a twist | '
-          'CPU per line | CPU, share of one core | exit codes |', '|---|---|---|---|---|---|---|---|---|']
+HEADER = ['| deployment | condition | rate (achieved) | p50 ms | p99 ms | max ms | lines that gave a twist | '
+          'CPU per line | CPU, share of one core | stops (resumed) | skipped: estimator / controller | '
+          'following again after the stall | exit codes |',
+          '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+
+
+def condition_label(run: dict) -> str:
+    return {'quiet': 'quiet', 'load': 'one core busy',
+            'stall': f'one core busy, estimator stopped {run["stall"]:g} s'}[run['condition']]
 
 
 def summary_row(run: dict) -> str:
@@ -322,10 +396,19 @@ def summary_row(run: dict) -> str:
     split = ''
     if len(run['cpu_by_process']) > 1:
         split = ' (' + ' + '.join(f'{c / run["cpu_lines"] * 1e6:.0f}' for c in run['cpu_by_process']) + ')'
-    return (f'| {LABELS[run["deployment"]]} | {run["rate"]:g} Hz ({run["achieved_rate"]:.0f}) | '
+    if run['deployment'] == 'bare':
+        stops = skipped = '—'
+    else:
+        causes = ', '.join(f'{n} {cause}' for cause, n in run['stops'].items())
+        stops = f'{sum(run["stops"].values())} ({run["resumed"]}){": " + causes if causes else ""}; {run["state"]}'
+        skipped = ' / '.join(map(str, run['skipped']))
+    resume = '—' if run['condition'] != 'stall' else f'{run["resume_ms"]:.0f} ms'
+    return (f'| {LABELS[run["deployment"]]} | {condition_label(run)} | {run["rate"]:g} Hz '
+            f'({run["achieved_rate"]:.0f}) | '
             f'{np.percentile(lat, 50):.2f} | {np.percentile(lat, 99):.2f} | {lat.max():.2f} | '
             f'{run["lines_with_twist"]}/{run["lines"]} ({share:.2f} %) | {per_line:.0f} µs{split} | '
-            f'{100 * run["cpu_s"] / run["wall_s"]:.0f} % | {",".join(map(str, run["exit_codes"]))} |')
+            f'{100 * run["cpu_s"] / run["wall_s"]:.0f} % | {stops} | {skipped} | {resume} | '
+            f'{",".join(map(str, run["exit_codes"]))} |')
 
 
 def main(argv=None) -> int:
@@ -333,6 +416,9 @@ def main(argv=None) -> int:
     parser.add_argument('--seconds', type=float, default=10.0)
     parser.add_argument('--rates', default='100,500')
     parser.add_argument('--deployments', default='three,one')
+    parser.add_argument('--conditions', default='quiet,load,stall',
+                        help='quiet; load: one core held by a busy process; stall: load and the estimator stopped')
+    parser.add_argument('--stall', type=float, default=0.3, help='seconds the estimator is stopped (SIGSTOP)')
     parser.add_argument('--no-stages', action='store_true', help='skip the per-stage breakdown runs')
     parser.add_argument('--no-baseline', action='store_true',
                         help='skip the SingleThreadedExecutor runs (the nodes before, and the bare floor)')
@@ -349,21 +435,28 @@ def main(argv=None) -> int:
     started, load_before = time.monotonic(), os.getloadavg()
     rates = [float(r) for r in args.rates.split(',')]
     deployments = args.deployments.split(',')
-    runs = [one_run(d, r, args.seconds) for d in deployments for r in rates]
+    conditions = args.conditions.split(',')
+    runs = [one_run(d, r, args.seconds, condition=c, stall=args.stall)
+            for c in conditions for d in deployments for r in rates]
     for run in runs:
         print(summary_row(run), flush=True)
     baseline = [] if args.no_baseline else [one_run(d, r, args.seconds) for d in ('baseline', 'bare') for r in rates]
     stages = [] if args.no_stages else [traced_run(d, r, args.seconds) for d in deployments for r in rates]
     command = f'.venv/bin/python -m bench.chain --seconds {args.seconds:g} --rates {args.rates} ' \
-              f'--deployments {args.deployments}' + (' --no-stages' if args.no_stages else '') + \
-              (' --no-baseline' if args.no_baseline else '')
+              f'--deployments {args.deployments} --conditions {args.conditions} --stall {args.stall:g}' + \
+              (' --no-stages' if args.no_stages else '') + (' --no-baseline' if args.no_baseline else '')
     text = [
         'taislab_v8 lines (the recording interT1) written on a pseudo-terminal by a writer process at '
         'the rate; gripper_driver (serial) -> force_estimator (analytical) -> compliance_controller '
         '(enabled); a plain rclpy subscriber in the benchmark process stamps each twist_cmd on arrival. '
         f'{args.seconds:g} s per run after two warm-up seconds. Latency = arrival - the write of the line the '
         'twist comes from. CPU per line: node processes only (three processes: driver + estimator + '
-        'controller).', '',
+        'controller). Conditions: quiet; one core busy (a `while True: pass` process); the same with the '
+        f'estimator (in one process: the pipeline) stopped by SIGSTOP for {args.stall:g} s in the middle of the '
+        'measured lines, then SIGCONT. Stops (resumed): the controller\'s stops by cause over the whole stream, '
+        'how many of them resumed within resume_window, and its state at the end. Skipped: the samples the '
+        'estimator and the wrenches the controller passed over for a newer one (whole stream, warm-up '
+        'included). Following again: SIGCONT -> the first twist after it.', '',
         *HEADER, *map(summary_row, runs + baseline), '',
     ]
     if stages:
