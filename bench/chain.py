@@ -29,9 +29,10 @@ other work would; `stall` the same load, and the estimator (the pipeline, in one
 stopped with SIGSTOP for `--stall` seconds (0.3) in the middle of the measured lines, then
 let go on with SIGCONT: a long pause or a starved core. A stall row counts the controller's
 own stop twists (stamped within the stall) as no line's twist, and gives the time from
-SIGCONT to the first twist after it (following again). Every row reads the nodes' last
-/diagnostics: the controller's stops and resumes, the samples the estimator and the wrenches
-the controller skipped for a newer one (over the whole stream, warm-up included).
+SIGCONT to the controller following again (its report of `running`, stamped by its clock).
+Every row reads the nodes' last /diagnostics: the controller's stops and resumes, the
+samples the estimator and the wrenches the controller skipped for a newer one (over the
+whole stream, warm-up included).
 
 Baseline: the three processes once more, each spinning a SingleThreadedExecutor with
 spin_once(timeout_sec=0.1), as the nodes did before the events executor. Floor: three bare
@@ -161,7 +162,7 @@ class Chain:
         qos.depth = 1000
         self.twist_sub = self.node.create_subscription(TwistStamped, 'twist_cmd', self.on_twist, qos)
         from diagnostic_msgs.msg import DiagnosticArray
-        self.reports: list[tuple[float, str, dict]] = []    # (monotonic receipt, task, values)
+        self.reports: list[tuple[int, int, str, dict]] = []    # (receipt ns, stamp ns, task, values)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -179,15 +180,23 @@ class Chain:
         self.arrivals.append((now, stamp_to_ns(msg.header.stamp)))
 
     def on_diagnostics(self, array):
+        stamp = stamp_to_ns(array.header.stamp)
         for status in array.status:
             task = status.name.rsplit(': ', 1)[-1]
-            self.reports.append((time.monotonic(), task, {kv.key: kv.value for kv in status.values}))
+            self.reports.append((time.time_ns(), stamp, task, {kv.key: kv.value for kv in status.values}))
 
-    def reports_before(self, end: float) -> dict[str, dict]:
-        """Each node's last report received before monotonic `end`. The controller reports
+    def reports_before(self, end_ns: int) -> dict[str, dict]:
+        """Each node's last report received before `end_ns` (CLOCK_REALTIME). The controller reports
         every change of state at once, so its stops and resumes up to `end` are all in it;
         the skipped counts are as of its last periodic report (1 s)."""
-        return {task: values for t, task, values in list(self.reports) if t < end}
+        return {task: values for t, _, task, values in list(self.reports) if t < end_ns}
+
+    def running_again(self, after_ns: int) -> int | None:
+        """The controller's clock when it reported running first after `after_ns` (it reports
+        every change of state at once)."""
+        stamps = [stamp for _, stamp, task, values in list(self.reports)
+                  if task == 'compliance' and stamp > after_ns and values.get('state') == 'running']
+        return min(stamps, default=None)
 
     def wait_ready(self, timeout: float = 30.0):
         """Discovery done: the controller's services are up and its twist_cmd is matched here."""
@@ -287,8 +296,9 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
             time.sleep(0.2)
             cpu1 = chain.cpu()
             arrivals = np.array(sorted(chain.arrivals, key=lambda a: a[1]), dtype=np.int64).reshape(-1, 2)
-            # before the stop that the stream's end brings (max_input_age after the last line)
-            reports = chain.reports_before(wall1 + 0.05)
+            # before the stop the stream's end brings: max_input_age (0.1 s) after the last line
+            reports = chain.reports_before(int(sent_all[-1]) + 90_000_000)
+            resumed_ns = chain.running_again(stalled[0]) if condition == 'stall' else None
         finally:
             if lines is not None and lines.poll() is None:     # a failed run: the writer would block
                 lines.kill()
@@ -302,10 +312,8 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
     wire = wire_ns([len(line) for line in lines_for(warm + count)[warm:]], BAUD)
     # the one explicit stop of a stale input is stamped when sent, well after the last sample
     arrivals = arrivals[arrivals[:, 1] <= sent[-1] + 20_000_000]
-    resume_ms = math.nan
+    resume_ms = math.nan if resumed_ns is None else (resumed_ns - stalled[1]) / 1e6
     if condition == 'stall':
-        after = arrivals[arrivals[:, 0] > stalled[1], 0]
-        resume_ms = (after.min() - stalled[1]) / 1e6 if len(after) else math.nan
         # the controller's stop ramp, stamped by its clock within the stall: no line's twist
         arrivals = arrivals[(arrivals[:, 1] <= stalled[0]) | (arrivals[:, 1] >= stalled[1])]
     index = match_lines(sent, wire, arrivals[:, 1])
@@ -368,10 +376,20 @@ def stage_table(run: dict, trace_dir: Path) -> list[str]:
     return ['| stage | p50 µs | p99 µs | max µs | mean µs |', '|---|---|---|---|---|', *rows]
 
 
+def run_or_failure(deployment: str, rate: float, seconds: float, **kwargs) -> dict:
+    """one_run, or what stopped it (on a loaded machine the controller may refuse to arm:
+    its input arrives stale): a row that says so instead of the end of the benchmark."""
+    try:
+        return one_run(deployment, rate, seconds, **kwargs)
+    except RuntimeError as exc:
+        return dict(deployment=deployment, rate=rate, condition=kwargs.get('condition', 'quiet'),
+                    stall=kwargs.get('stall', 0.0), failed=str(exc))
+
+
 def traced_run(deployment: str, rate: float, seconds: float) -> tuple[dict, list[str]]:
     with tempfile.TemporaryDirectory() as tmp:
-        run = one_run(deployment, rate, seconds, Path(tmp))
-        return run, stage_table(run, Path(tmp))
+        run = run_or_failure(deployment, rate, seconds, traced=Path(tmp))
+        return run, ['(the run failed)'] if 'failed' in run else stage_table(run, Path(tmp))
 
 
 # -- report -----------------------------------------------------------------------------------
@@ -388,6 +406,9 @@ def condition_label(run: dict) -> str:
 
 
 def summary_row(run: dict) -> str:
+    if 'failed' in run:
+        return (f'| {LABELS[run["deployment"]]} | {condition_label(run)} | {run["rate"]:g} Hz | '
+                f'failed: {run["failed"]} |' + ' |' * 9)
     lat = run['latency_ms']
     if not len(lat):      # no twist came (e.g. the controller stopped on a stale wrench)
         lat = np.array([np.nan])
@@ -436,11 +457,12 @@ def main(argv=None) -> int:
     rates = [float(r) for r in args.rates.split(',')]
     deployments = args.deployments.split(',')
     conditions = args.conditions.split(',')
-    runs = [one_run(d, r, args.seconds, condition=c, stall=args.stall)
+    runs = [run_or_failure(d, r, args.seconds, condition=c, stall=args.stall)
             for c in conditions for d in deployments for r in rates]
     for run in runs:
         print(summary_row(run), flush=True)
-    baseline = [] if args.no_baseline else [one_run(d, r, args.seconds) for d in ('baseline', 'bare') for r in rates]
+    baseline = [] if args.no_baseline else [run_or_failure(d, r, args.seconds)
+                                            for d in ('baseline', 'bare') for r in rates]
     stages = [] if args.no_stages else [traced_run(d, r, args.seconds) for d in deployments for r in rates]
     command = f'.venv/bin/python -m bench.chain --seconds {args.seconds:g} --rates {args.rates} ' \
               f'--deployments {args.deployments} --conditions {args.conditions} --stall {args.stall:g}' + \
@@ -456,7 +478,7 @@ def main(argv=None) -> int:
         'measured lines, then SIGCONT. Stops (resumed): the controller\'s stops by cause over the whole stream, '
         'how many of them resumed within resume_window, and its state at the end. Skipped: the samples the '
         'estimator and the wrenches the controller passed over for a newer one (whole stream, warm-up '
-        'included). Following again: SIGCONT -> the first twist after it.', '',
+        'included). Following again: SIGCONT -> the controller reports running again (by its clock).', '',
         *HEADER, *map(summary_row, runs + baseline), '',
     ]
     if stages:
