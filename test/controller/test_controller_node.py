@@ -266,9 +266,9 @@ def test_a_stale_wrench_stops_the_arm_and_fresh_input_resumes_it(probe):
     stamps = probe.stream(30, fx=10.0)                            # fresh: followed again
     speeds = [vector(m)[0] for m in probe.replies(stamps)]
     assert speeds[-1] > speeds[0] >= 0.0
-    values = probe.report(lambda v: v['state'] == 'running')
-    assert int(values['rejected_stamp_too_old']) == int(before['rejected_stamp_too_old']) + 1
+    values = probe.report(lambda v: int(v['resumed_stamp_too_old']) > int(before['resumed_stamp_too_old']))
     assert int(values['resumed_stamp_too_old']) == int(before['resumed_stamp_too_old']) + 1
+    assert int(values['rejected_stamp_too_old']) == int(before['rejected_stamp_too_old']) + 1
 
 
 @pytest.mark.parametrize('components, cause', [
