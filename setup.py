@@ -16,13 +16,19 @@ setup(
         'phri_tools', 'phri_tools.*',
         'phri_live', 'phri_live.*',
         'gripper_driver', 'gripper_driver.*',
+        'arm_sim', 'arm_sim.*',
+        'gripper_view', 'gripper_view.*',
     ]),
+    # each node's parameter spec (msg_conventions.params), read beside its package
+    package_data={'': ['parameters.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/grippers', glob('config/grippers/*.yaml')),
         (f'share/{PACKAGE}/config/servo', glob('config/servo/*.yaml')),
+        (f'share/{PACKAGE}/config/foxglove', glob('config/foxglove/*.json')),
+        (f'share/{PACKAGE}/config/rviz', glob('config/rviz/*.rviz')),
         (f'share/{PACKAGE}/urdf', glob('urdf/*.xacro')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
         (f'share/{PACKAGE}/config/sros2', glob('config/sros2/*.xml')),
@@ -43,6 +49,8 @@ setup(
             'phri = phri_live.cli:main',
             'compliance_controller = compliance_controller.node:main',
             'grip_controller = grip_controller.node:main',
+            'arm_sim = arm_sim.node:main',
+            'gripper_view = gripper_view.node:main',
         ],
     },
 )

@@ -10,76 +10,50 @@ import sys
 import time
 
 import numpy as np
-from geometry_msgs.msg import TwistStamped, WrenchStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
+from std_msgs.msg import Bool, Int8
 from std_srvs.srv import SetBool
 
+from gripper_model.description import DescriptionError
 from msg_conventions import names
 from msg_conventions.ros import (
     Health,
     RateMeter,
     contract_qos,
     declare_parameters,
-    declare_with_descriptor,
     run_node,
+    sample_queue_qos,
     subscribe_newest,
 )
 from msg_conventions.wire import VectorsWriter, WireError, decode_vectors
 
-from .law import AXES, AXIS_RANGES, RANGES, ComplianceLaw, ComplianceParams, ParameterError, axis_range
+from .law import AXES, SPEC, ComplianceLaw, ComplianceParams, ParameterError, from_parameters
 from .safety import (
     FAULTS,
     IMMEDIATE,
+    INPUT_REJECTIONS,
     LATCHED,
     PAUSED,
+    PAUSES,
     RESUMABLE,
     RESUME_WINDOW_OVER,
     RESUMED,
     RUNNING,
-    SAFETY_RANGES,
+    SERVO_CODES,
     STOPPING,
+    HandGuiding,
     SafetyLimits,
     Supervisor,
     loosening,
 )
+from .stability import description_grasp
 
 TICK_PERIOD = 0.005   # [s] staleness, clock and publishers checked, stop ramps published, this often
 CLOCK_READ_TIME = 0.001   # [s] the ROS clock and the monotonic one, read together, within this
-
-READ_ONLY = {
-    'gripper': (names.DEFAULT_GRIPPER, 'gripper description (accepted by every node; the '
-                'controller itself needs no gripper geometry)'),
-    'frame_id': (names.DEFAULT_FRAME, "frame_id of twist_cmd: the arm's command frame"),
-    'command_frame_rpy': ([0.0, 0.0, 0.0], 'roll, pitch, yaw [rad] of the gripper frame in the '
-                          'command frame (fixed rotation applied to the twist)'),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
-    'wrench_frame_id': (names.DEFAULT_FRAME, 'the only frame_id of interaction_wrench accepted'),
-}
-
-
-def _range_descriptor(name: str, rng) -> ParameterDescriptor:
-    return ParameterDescriptor(
-        name=name, type=ParameterType.PARAMETER_DOUBLE,
-        description=f'{rng.doc} [{rng.unit}]; run-time changes within [{rng.low}, {rng.high}]',
-        floating_point_range=[FloatingPointRange(from_value=rng.low, to_value=rng.high)])
-
-
-def tunable_parameters(params: ComplianceParams, limits: SafetyLimits):
-    """(name, default, descriptor) of every run-time tunable parameter."""
-    for i, axis in enumerate(AXES):
-        yield (f'{axis}.enabled', bool(params.enabled[i]),
-               ParameterDescriptor(description=f'command motion from {axis}'))
-        for quantity in AXIS_RANGES:
-            name = f'{axis}.{quantity}'
-            rng = axis_range(quantity, axis)
-            yield name, float(getattr(params, quantity)[i]), _range_descriptor(name, rng)
-    for name, rng in RANGES.items():
-        yield name, float(getattr(params, name)), _range_descriptor(name, rng)
-    for name, rng in SAFETY_RANGES.items():
-        yield name, float(getattr(limits, name)), _range_descriptor(name, rng)
 
 
 def twist_vector(msg: TwistStamped) -> np.ndarray:
@@ -92,16 +66,18 @@ class ComplianceControllerNode(Node):
 
     def __init__(self):
         super().__init__('compliance_controller')
-        declare_parameters(self, READ_ONLY)
-        self.tunable = []
-        for name, default, descriptor in tunable_parameters(ComplianceParams(), SafetyLimits()):
-            declare_with_descriptor(self, name, default, descriptor)
-            self.tunable.append(name)
+        declare_parameters(self, SPEC)       # compliance_controller/parameters.yaml
+        self.tunable = [p.name for p in SPEC if not p.read_only]
         self.frame_id = self.get_parameter('frame_id').value
+        self.grasp = description_grasp(self.get_parameter('gripper').value)
         params, limits = self._build(self._values())
         self.supervisor = Supervisor(ComplianceLaw(params), limits,
                                      wrench_frame=self.get_parameter('wrench_frame_id').value,
-                                     sim_time=bool(self.get_parameter('use_sim_time').value))
+                                     sim_time=bool(self.get_parameter('use_sim_time').value),
+                                     guiding=from_parameters(HandGuiding, {
+                                         p.name: p.value for p in self.get_parameters(
+                                             ('require_enabling_device', 'require_arm_feedback',
+                                              'arm_frame_id', 'arm_tracking_lag'))}))
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.add_post_set_parameters_callback(self.on_parameters_set)
 
@@ -111,8 +87,14 @@ class ComplianceControllerNode(Node):
         # Behind, the controller follows the newest wrench and skips (counts) the older ones.
         self.newest = subscribe_newest(self, WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, raw=True)
         self.subscription = self.newest.subscription
+        # Hand guiding: the enabling device, the protective stop, Servo's status, the arm's pose
+        device = self.create_subscription(Bool, names.ENABLING_DEVICE, self.on_device, contract_qos())
+        stop = self.create_subscription(Bool, names.PROTECTIVE_STOP, self.on_protective_stop, contract_qos())
+        self.create_subscription(Int8, names.SERVO_STATUS, self.on_servo_status, contract_qos())
+        self.create_subscription(PoseStamped, names.ARM_POSE, self.on_arm_pose, sample_queue_qos())
         # Resolved once here: in gripper_pipeline the subscription's handle gives way to a direct call.
-        self.watched_topics = (self.subscription.topic_name, self.publisher.topic_name)
+        self.watched_topics = (self.subscription.topic_name, self.publisher.topic_name,
+                               device.topic_name, stop.topic_name)
         self.create_service(SetBool, '~/enable', self.on_enable)
         # The tick runs on the steady clock: under use_sim_time a paused /clock must not
         # pause the staleness check and the stop ramps.
@@ -122,7 +104,7 @@ class ComplianceControllerNode(Node):
 
         self.received = 0
         self.published = 0
-        self.publishers_seen = (0, 0)
+        self.publishers_seen = (0, 0, 0, 0)
         self._state = self.supervisor.state
         self._rate = RateMeter()
         self.get_logger().info(
@@ -139,16 +121,9 @@ class ComplianceControllerNode(Node):
         values.update({p.name: p.value for p in changes})
         return values
 
-    @staticmethod
-    def _build(values: dict) -> tuple[ComplianceParams, SafetyLimits]:
-        per_axis = lambda quantity: tuple(values[f'{a}.{quantity}'] for a in AXES)  # noqa: E731
-        params = ComplianceParams(
-            enabled=per_axis('enabled'),
-            **{q: tuple(float(v) for v in per_axis(q)) for q in AXIS_RANGES},
-            **{name: float(values[name]) for name in RANGES},
-            command_frame_rpy=tuple(float(v) for v in values['command_frame_rpy']))
-        limits = SafetyLimits(**{name: float(values[name]) for name in SAFETY_RANGES})
-        return params, limits
+    def _build(self, values: dict) -> tuple[ComplianceParams, SafetyLimits]:
+        return (from_parameters(ComplianceParams, values, grasp_stiffness=self.grasp),
+                from_parameters(SafetyLimits, values))
 
     def on_set_parameters(self, changed) -> SetParametersResult:
         reason = self._refusal(changed)
@@ -194,6 +169,23 @@ class ComplianceControllerNode(Node):
         command = self.supervisor.on_wrench(
             values[:3], values[3:], frame_id, stamp_ns, publisher_id(info), ros_ns, mono)
         self.emit(command, ros_ns)
+
+    def on_device(self, msg, info=None):
+        self.emit(self.supervisor.on_enabling_device(msg.data, publisher_id(info), time.monotonic()),
+                  self.get_clock().now().nanoseconds)
+
+    def on_protective_stop(self, msg):
+        self.emit(self.supervisor.on_protective_stop(msg.data, time.monotonic()),
+                  self.get_clock().now().nanoseconds)
+
+    def on_servo_status(self, msg):
+        self.emit(self.supervisor.on_servo_status(msg.data, time.monotonic()),
+                  self.get_clock().now().nanoseconds)
+
+    def on_arm_pose(self, msg):
+        p, q = msg.pose.position, msg.pose.orientation
+        self.emit(self.supervisor.on_arm_pose((p.x, p.y, p.z), (q.x, q.y, q.z, q.w), msg.header.frame_id,
+                                              time.monotonic()), self.get_clock().now().nanoseconds)
 
     def on_tick(self):
         self.publishers_seen = tuple(self.count_publishers(topic) for topic in self.watched_topics)
@@ -246,6 +238,9 @@ class ComplianceControllerNode(Node):
                 after = (f'resumes on fresh input within {sv.limits.resume_window} s, else latched'
                          if sv.resume_until is not None else 'latched until ~/enable true')
                 self.get_logger().error(f'stop ({sv.stop_reason}): {how}; {after}')
+            elif was_running and sv.stop_reason in PAUSES:
+                self.get_logger().warning(f'pause ({sv.stop_reason}): ramping to zero; follows again '
+                                          'when the enabling device is held')
             self.health.publish()
 
     def report(self):
@@ -260,8 +255,12 @@ class ComplianceControllerNode(Node):
         elif sv.state == STOPPING:
             level, message = names.WARN, f'stopping ({sv.stop_reason})'
         elif sv.state == PAUSED:
-            level, message = names.WARN, (f'paused ({sv.stop_reason}): resumes on fresh input for '
-                                          f'{max(sv.resume_until - now, 0.0):.2f} s more, then latches')
+            level, message = names.WARN, (
+                f'paused ({sv.stop_reason}): resumes on fresh input for {max(sv.resume_until - now, 0.0):.2f} s '
+                'more, then latches' if sv.resume_until is not None else
+                f'paused ({sv.stop_reason}): hold the enabling device')
+        elif sv.state == RUNNING and sv.speed_cap is not None:
+            level, message = names.WARN, f'running, not faster: Servo {SERVO_CODES[sv.servo_code]}'
         elif sv.state == RUNNING:
             level, message = names.OK, 'running'
         else:
@@ -276,7 +275,16 @@ class ComplianceControllerNode(Node):
             'wrench_publishers': self.publishers_seen[0], 'twist_publishers': self.publishers_seen[1],
             'gain_scale': law.gain_scale, 'travel_m': f'{float(np.linalg.norm(law.position)):.4f}',
             'travel_rad': f'{abs(law.yaw):.4f}', 'enable_refusal': sv.enable_refusal(now) or 'none',
+            'enabling_device': ('not required' if not sv.guiding.require_enabling_device
+                                else 'held' if sv.device_held(now) else 'not held'),
+            'device_publishers': self.publishers_seen[2], 'protective_stop_publishers': self.publishers_seen[3],
+            'protective_stop': 'engaged' if sv.protective_stop else 'released',
+            'servo_status': f'{sv.servo_code} {SERVO_CODES[sv.servo_code]}',
+            'seconds_since_last_arm_pose': 'never' if sv.arm.latest is None else f'{sv.arm.age(now):.3f}',
+            'travel_measured_on': 'arm_pose' if sv.arm.reference is not None else 'the commands',
         }
+        values.update({f'pauses_{cause}': sv.pauses[cause] for cause in PAUSES})
+        values.update({f'rejected_{cause}': sv.rejected[cause] for cause in INPUT_REJECTIONS})
         values.update({f'rejected_{cause}': sv.rejected[cause] for cause in FAULTS})
         values.update({f'stops_{cause}': sv.faults[cause] for cause in FAULTS})
         values.update({f'resumed_{cause}': sv.resumed[cause] for cause in RESUMABLE})
@@ -292,7 +300,7 @@ def publisher_id(info) -> bytes | None:
 
 
 # A configuration the node cannot run with: one fatal line, exit code 1 (also in gripper_pipeline).
-STARTUP_ERRORS = (ParameterError, InvalidParameterValueException)
+STARTUP_ERRORS = (ParameterError, InvalidParameterValueException, DescriptionError)
 
 
 def main(args=None) -> int:

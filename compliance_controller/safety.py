@@ -3,7 +3,7 @@
 A person's forearm is in the gripper and the arm moves where the wrench says, so nothing
 reaches the law unless it is this controller's input, fresh, finite and within the limits,
 and any fault stops the arm and stays stopped until a person re-arms it; only a short
-dropout of the input (stale, never wrong) may resume by itself (paused, below).
+dropout of the input (stale, never wrong) may resume by itself (below).
 
 States:
 
@@ -23,11 +23,11 @@ States:
   the speed ranges allow. A non-finite wrench or a force or torque beyond its limit skips the
   ramp: a zero twist at once.
 - latched: silent, until ~/enable true (accepted only as from disabled) or false.
-- paused: silent, after a stop for stale input (`RESUMABLE`: no accepted wrench for
-  max_input_age, or a wrench stamped older than it). Fresh input within resume_window of
-  the stop, with the enabling device held, and the law follows again from the velocity
-  it is at (the ramp's, or rest), under its acceleration limits: no ~/enable, no jump.
-  Later, it latches. Any other fault meanwhile latches at once; a stale wrench meanwhile is
+- paused after stale input (`RESUMABLE`: no accepted wrench for max_input_age, or a wrench
+  stamped older than it): silent. Fresh input within resume_window of the stop, with the
+  enabling device held (or not required), and the law follows again from the velocity it
+  is at (the ramp's, or rest), under its acceleration limits: no ~/enable, no jump. Later,
+  it latches. Any other fault meanwhile latches at once; a stale wrench meanwhile is
   rejected and counted, not a fault (the dropout is still ending).
 
 Every wrench is judged, in every state, in this order: finite (all six components), frame,
@@ -38,6 +38,22 @@ is counted by cause; while running it is a fault. Found without a wrench: no acc
 for max_input_age (monotonic receipt time), a step of the ROS clock against the monotonic
 one, more than one publisher on the wrench topic or another on the twist topic, and the
 loop ringing (`RingingMonitor`: the gain is halved first, a second ringing stops).
+
+Hand guiding (`HandGuiding`): with `require_enabling_device` the arm moves only while the
+enabling device's last message is `true` and at most DEVICE_MAX_AGE old (`device_held`): a
+release or silence ramps the arm to zero (`paused`, not a fault), a fresh `true` lets it follow
+again from the velocity it has (acceleration-limited: no jump), and ~/enable is refused while
+it is not held. A device that toggles faster than a hand can (DEVICE_MIN_TOGGLE), or a second
+publisher of it or of the protective stop, is a fault. `protective_stop` true is a zero at
+once, latched, and ~/enable is refused until it is false again. Servo's status: a halt stops
+at once and latches; while a decelerate code lasts the commanded speeds may only fall. The
+arm's measured pose (arm.py): the travel is measured on it, an arm that does not follow the
+commands or moves on its own while commanded still is a fault, and with
+`require_arm_feedback` ~/enable needs a fresh pose and a stale one stops.
+
+    running --device released or silent--> stopping --ramp done--> paused
+    stopping (to paused), paused --device held again--> running
+    paused  --any fault--> latched
 
 The law's time step is the monotonic time between receipts; stamps are only judged.
 Pure Python: the node passes in the clocks (`ros_ns` integer nanoseconds of the node's ROS
@@ -51,10 +67,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .law import STOP_ANGULAR_DECEL, STOP_LINEAR_DECEL, ComplianceLaw, Range
+from .arm import ArmTracker, pose_problem
+from .law import SPEC, STOP_ANGULAR_DECEL, STOP_LINEAR_DECEL, ComplianceLaw, check_fields, spec_default
 
 DISABLED, RUNNING, STOPPING, LATCHED = 'disabled', 'running', 'stopping', 'latched'
-PAUSED = 'paused'
+PAUSED = 'paused'              # enabled, the enabling device released: still, follows when held
 
 # Causes a wrench is rejected for (in the order they are judged); while running each stops.
 NON_FINITE = 'non_finite_wrench'
@@ -74,14 +91,41 @@ WRENCH_PUBLISHERS = 'multiple_wrench_publishers'
 TWIST_PUBLISHERS = 'other_twist_publisher'
 OSCILLATION = 'oscillation'
 DISABLE = 'disable'
-FAULTS = REJECTIONS + (INPUT_TIMEOUT, CLOCK_JUMP, WRENCH_PUBLISHERS, TWIST_PUBLISHERS, OSCILLATION)
-# Stops without the ramp: the data is garbage, or the person is being hurt.
-IMMEDIATE = (NON_FINITE, FORCE_LIMIT, TORQUE_LIMIT)
+# Hand guiding: pauses (not faults), faults, and rejected inputs other than wrenches.
+DEVICE_RELEASED = 'device_released'
+DEVICE_SILENT = 'device_silent'
+PAUSES = (DEVICE_RELEASED, DEVICE_SILENT)
+DEVICE_PUBLISHERS = 'multiple_device_publishers'
+DEVICE_CHATTER = 'device_chatter'
+PROTECTIVE_STOP = 'protective_stop'
+STOP_PUBLISHERS = 'multiple_protective_stop_publishers'
+SERVO_HALT = 'servo_halt'
+ARM_NOT_FOLLOWING = 'arm_not_following'
+ARM_MOVING = 'arm_moving_on_its_own'
+ARM_POSE_STALE = 'arm_pose_stale'
+INVALID_ARM_POSE = 'invalid_arm_pose'
+ARM_POSE_WRONG_FRAME = 'arm_pose_wrong_frame'
+INVALID_SERVO_STATUS = 'servo_status_out_of_range'
+HAND_GUIDING_FAULTS = (DEVICE_PUBLISHERS, DEVICE_CHATTER, PROTECTIVE_STOP, STOP_PUBLISHERS, SERVO_HALT,
+                       ARM_NOT_FOLLOWING, ARM_MOVING, ARM_POSE_STALE)
+INPUT_REJECTIONS = (INVALID_ARM_POSE, ARM_POSE_WRONG_FRAME, INVALID_SERVO_STATUS)
+FAULTS = REJECTIONS + (INPUT_TIMEOUT, CLOCK_JUMP, WRENCH_PUBLISHERS, TWIST_PUBLISHERS, OSCILLATION,
+                       *HAND_GUIDING_FAULTS)
+# Stops without the ramp: the data is garbage, the person is being hurt, someone pressed
+# the stop, or the arm has halted already.
+IMMEDIATE = (NON_FINITE, FORCE_LIMIT, TORQUE_LIMIT, PROTECTIVE_STOP, SERVO_HALT)
 # Stops that are only about time (input late, none of it wrong): fresh input within
 # resume_window resumes; every other fault latches.
 RESUMABLE = (INPUT_TIMEOUT, STAMP_TOO_OLD)
 RESUMED = 'resumed'                    # events (logged each time, as the stops are)
 RESUME_WINDOW_OVER = 'resume_window_over'
+
+# MoveIt Servo's StatusCode.
+SERVO_CODES = {-1: 'invalid', 0: 'no warning', 1: 'decelerate for approaching singularity',
+               2: 'halt for singularity', 3: 'decelerate for leaving singularity',
+               4: 'decelerate for collision', 5: 'halt for collision', 6: 'joint bound (halt)'}
+SERVO_HALTS = (2, 5, 6)
+SERVO_DECELERATES = (1, 3, 4)
 
 # The stop ramp: law.STOP_TIME at most, at law.STOP_LINEAR_DECEL and STOP_ANGULAR_DECEL.
 # [s] a stamp ahead of the clock by more is rejected. Under use_sim_time the clock comes in
@@ -91,31 +135,46 @@ MAX_STAMP_LEAD = 0.005
 CLOCK_JUMP_TOLERANCE = 0.02            # [s] ROS clock against monotonic, between two ticks
 ENABLE_MIN_ACCEPTED = 5                # consecutive accepted wrenches before ~/enable true
 RINGING_GAIN_SCALE = 0.5               # the first ringing halves the gains, the second stops
-
-SAFETY_RANGES = {
-    'max_input_age': Range(0.02, 0.5, 's', 'a wrench older than this (stamp, ROS clock) is '
-                           'rejected; no accepted wrench for this long (receipt, monotonic) stops'),
-    'force_limit': Range(5.0, 140.0, 'N', 'a force norm beyond this latches a stop '
-                         '(ISO/TS 15066 lower arm: 160 N quasi-static)'),
-    'torque_limit': Range(0.1, 6.0, 'N m', 'a torque norm beyond this latches a stop'),
-    'resume_window': Range(0.0, 1.0, 's', 'after a stop for stale input, fresh input within this '
-                           'resumes following (enabling device held); later it latches (0: latch at once)'),
-}
+# [s] the enabling device is held while its last message is true and no older than this
+# (INTERFACE: at most 0.1 s; the device publishes at >= 20 Hz while held).
+DEVICE_MAX_AGE = 0.1
+# [s] two changes of the device within less than this are not a hand: a person taps a
+# switch at most about 7 times a second (70 ms per press or release); contact bounce and a
+# flapping line are faster.
+DEVICE_MIN_TOGGLE = 0.05
+# [s] the arm's velocity interface as a first-order lag (1 / its bandwidth): the parameter's
+# default (compliance_controller/parameters.yaml says where it comes from).
+ARM_TRACKING_LAG = spec_default('arm_tracking_lag')
 
 
 @dataclass(frozen=True)
 class SafetyLimits:
-    max_input_age: float = 0.1
-    force_limit: float = 60.0
-    torque_limit: float = 2.4
-    resume_window: float = 0.5
+    """The supervisor's limits; defaults and ranges are the node's parameters' (law.SPEC)."""
+
+    max_input_age: float = spec_default('max_input_age')
+    force_limit: float = spec_default('force_limit')
+    torque_limit: float = spec_default('torque_limit')
+    resume_window: float = spec_default('resume_window')
 
     def __post_init__(self):
-        for name, rng in SAFETY_RANGES.items():
-            rng.check(name, float(getattr(self, name)))
+        check_fields(self)
 
     def with_changes(self, **changes) -> SafetyLimits:
         return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class HandGuiding:
+    """The inputs of hand guiding the node is configured for (read-only parameters; defaults
+    and ranges from law.SPEC)."""
+
+    require_enabling_device: bool = spec_default('require_enabling_device')
+    require_arm_feedback: bool = spec_default('require_arm_feedback')
+    arm_frame_id: str = spec_default('arm_frame_id')       # arm_pose's only frame_id
+    arm_tracking_lag: float = ARM_TRACKING_LAG
+
+    def __post_init__(self):
+        check_fields(self)
 
 
 @dataclass
@@ -158,18 +217,30 @@ def ramp_duration(velocity: np.ndarray) -> float:
 
 
 class RingingMonitor:
-    """The loop ringing: `reversals` successive reversals of an axis' commanded velocity, the
-    velocity beyond `speed_fraction` of its limit on both sides, each one either within
-    `half_period` of the one before, or within `slow_half_period` with a larger swing than
-    the one before (a growing oscillation). A person guiding the arm back and forth reverses
-    it about once a second or less; an unstable loop rings near w_180 (docs/stability.md):
-    3 Hz for a person much stiffer than the envelope's, above 1 Hz (a half period under
-    0.5 s) for loop delays up to 0.2 s, and slower for longer ones, where it grows."""
+    """The loop ringing, told from a person's reversals by what distinguishes them.
+
+    Ringing: `reversals` successive reversals of an axis' commanded velocity, the velocity
+    beyond `speed_fraction` of its limit on both sides, each one either within
+    `half_period` of the one before with a swing not below 1 / `growth` of the one before
+    (fast, and not dying out), or within `slow_half_period` with a swing at least `growth`
+    times the one before (a growing oscillation).
+
+    - Frequency against the loop's crossover: a loop rings at its phase crossover w_180
+      (docs/stability.md), which depends on the delay and the lags only, not on how stiff
+      the person or the grasp is: 2.8 Hz at the envelope's 60 ms and the default 10 Hz
+      low-pass, above 1 Hz (a half period under 0.5 s) for loop delays up to 0.2 s.
+      A person guiding back and forth reverses the arm about once a second or less: in
+      the authors' guiding (complY1, complT1 at the defaults) every half period is 1.3 s
+      or longer.
+    - Growth: slower ringing comes from longer delays, and then it grows, each half cycle's
+      swing a fixed factor larger than the last; a person's swings vary, in complT1 by up
+      to 12 % from one to the next. `growth` 1.25 tells them apart.
+    """
 
     def __init__(self, half_period: float = 0.5, slow_half_period: float = 2.0, reversals: int = 2,
-                 speed_fraction: float = 0.05):
+                 speed_fraction: float = 0.05, growth: float = 1.25):
         self.half_period, self.slow_half_period = half_period, slow_half_period
-        self.reversals, self.speed_fraction = reversals, speed_fraction
+        self.reversals, self.speed_fraction, self.growth = reversals, speed_fraction, growth
         self.reset()
 
     def reset(self):
@@ -185,8 +256,11 @@ class RingingMonitor:
             sign = math.copysign(1.0, velocity[axis])
             if self.sign[axis] != 0.0 and sign != self.sign[axis]:
                 interval = mono - self.last_change[axis]
-                growing = 0.0 < self.last_swing[axis] < self.swing[axis]
-                ringing = interval <= self.half_period or (interval <= self.slow_half_period and growing)
+                last, swing = self.last_swing[axis], self.swing[axis]
+                growing = 0.0 < self.growth * last < swing
+                lasting = swing * self.growth > last      # not dying out
+                ringing = (interval <= self.half_period and lasting) or (
+                    interval <= self.slow_half_period and growing)
                 self.count[axis] = self.count[axis] + 1 if ringing else 1
                 self.last_swing[axis], self.swing[axis] = self.swing[axis], 0.0
             if sign != self.sign[axis]:
@@ -198,31 +272,26 @@ class RingingMonitor:
         return False
 
 
-LOOSER_WHEN_HIGHER = ('gain', 'virtual_mass', 'max_linear_speed', 'max_angular_speed',
-                      'max_linear_accel', 'max_angular_accel', 'max_input_age', 'force_limit',
-                      'torque_limit', 'max_travel', 'max_travel_angle', 'resume_window')
-LOOSER_WHEN_LOWER = ('deadband', 'lowpass_cutoff_hz')
-LOOSER_WHEN_ON = ('enabled',)
-LOOSER_EITHER_WAY = ('deadband_release',)   # a stop threshold of the hysteresis: no safe side
-
-
 def loosening(old: dict, new: dict) -> list[str]:
     """Why each changed parameter in `new` loosens safety against `old` (empty: it tightens
-    or keeps it). Names are the node's: per-axis ones as 'force_x.gain'."""
+    or keeps it), by the direction its spec says loosens (`loosens`). Names are the node's:
+    per-axis ones as 'force_x.gain'."""
     reasons = []
     for name, value in new.items():
         before = old.get(name)
-        if before is None or value == before:
+        if before is None or value == before or name not in SPEC:
             continue
-        quantity = name.rsplit('.', 1)[-1]
-        if quantity in LOOSER_WHEN_HIGHER and value > before:
+        direction = SPEC[name].loosens
+        if direction == 'higher' and value > before:
             reasons.append(f'{name} {before} -> {value} raises a limit')
-        elif quantity in LOOSER_WHEN_LOWER and value < before:
-            what = 'adds lag' if quantity == 'lowpass_cutoff_hz' else 'narrows a deadband'
+        elif direction == 'lower' and value < before:
+            what = 'adds lag' if SPEC[name].unit == 'Hz' else 'lowers a threshold'   # a cut-off: lag
             reasons.append(f'{name} {before} -> {value} {what}')
-        elif quantity in LOOSER_WHEN_ON and value and not before:
-            reasons.append(f'{name} switches an axis on')
-        elif quantity in LOOSER_EITHER_WAY:
+        elif direction == 'switching_on' and value and not before:
+            reasons.append(f'{name} switches it on')
+        elif direction == 'switching_off' and before and not value:
+            reasons.append(f'{name} switches it off')
+        elif direction == 'any_change':
             reasons.append(f'{name} {before} -> {value} moves a stop threshold')
     return reasons
 
@@ -238,8 +307,17 @@ class Supervisor:
     by more than max_input_age at once)."""
 
     def __init__(self, law: ComplianceLaw, limits: SafetyLimits | None = None,
-                 wrench_frame: str = 'gripper_link', sim_time: bool = False):
+                 wrench_frame: str = 'gripper_link', sim_time: bool = False,
+                 guiding: HandGuiding | None = None):
         self.law = law
+        self.guiding = guiding or HandGuiding()
+        self.device = None               # (value, receipt mono) of the last device message
+        self.device_publisher = None
+        self.device_changed = -math.inf  # monotonic time of the device's last change
+        self.protective_stop = False
+        self.servo_code = 0
+        self.speed_cap: np.ndarray | None = None   # (linear, angular) while Servo decelerates
+        self.arm = ArmTracker(self.guiding.arm_tracking_lag)
         self.limits = limits or SafetyLimits()
         self.wrench_frame = wrench_frame
         self.sim_time = sim_time
@@ -247,6 +325,7 @@ class Supervisor:
         self.stop_reason = ''            # the fault (or disable) of the last stop
         self.rejected = Counter()        # wrenches rejected, by cause, in every state
         self.faults = Counter()          # stops, by cause
+        self.pauses = Counter()          # the enabling device released or silent while running
         self.events = []                 # (cause, detail) not yet logged: the node drains it
         self.ringing = RingingMonitor()
         self.ramp: Ramp | None = None
@@ -260,6 +339,7 @@ class Supervisor:
         self._law_receipt: float | None = None   # previous receipt fed to the law
         self._clock: tuple[int, float] | None = None
         self.resume_until: float | None = None   # monotonic: a stale-input stop may resume until
+        self.stale_since = 0.0           # monotonic: that stop's start (fresh input is later)
         self.resumed = Counter()         # resumes after a stop for stale input, by its cause
 
     @property
@@ -276,7 +356,8 @@ class Supervisor:
             self.faults_seen(CLOCK_JUMP, jump)
             if self.state == RUNNING:
                 stop = self._stop(CLOCK_JUMP, mono)
-            self._forfeit_resume(CLOCK_JUMP)
+            else:
+                self._fault_while_paused(CLOCK_JUMP)
         self._expire_resume(mono)
         cause, detail = self._judge(force, torque, frame_id, int(stamp_ns), publisher, ros_ns, mono)
         if cause is not None:
@@ -286,20 +367,24 @@ class Supervisor:
             self.events.append((cause, detail))
             if self.state == RUNNING or (self.state == STOPPING and cause in IMMEDIATE):
                 return self._stop(cause, mono)
-            if cause not in RESUMABLE:
-                self._forfeit_resume(cause)
-            return stop
+            if cause in RESUMABLE and self.resume_until is not None:
+                return stop                  # the dropout is still ending
+            return self._fault_while_paused(cause) or stop
         self.consecutive_accepted += 1
         silence = None if self.last_receipt is None else mono - self.last_receipt
         self.last_stamp, self.last_receipt = int(stamp_ns), mono
         self.latest = np.concatenate([force, torque])
         if self.state in (STOPPING, PAUSED) and self._may_resume(mono):
-            self._resume(mono, silence)
+            self._resume(mono, silence)      # fresh input again, or held while the input was away
         if self.state != RUNNING:
             return stop
         dt = 0.0 if self._law_receipt is None else min(mono - self._law_receipt, self.limits.max_input_age)
         self._law_receipt = mono
+        self._measured_travel(mono)
         twist = self.law.step(wrench_components(force, torque), max(dt, 0.0))
+        if self.speed_cap is not None:
+            twist = self._hold_speed()
+        self.arm.commanded(self.law.velocity, mono)
         if self.ringing.update(mono, self.law.velocity, self._speed_limits()):
             if self.law.gain_scale > RINGING_GAIN_SCALE:
                 self.law.gain_scale = RINGING_GAIN_SCALE
@@ -344,10 +429,10 @@ class Supervisor:
             self.faults_seen(CLOCK_JUMP, jump)
             if self.state == RUNNING:
                 return self._stop(CLOCK_JUMP, mono)
-            self._forfeit_resume(CLOCK_JUMP)
+            self._fault_while_paused(CLOCK_JUMP)
         self._expire_resume(mono)
-        if self.graph_faults and self.state != RUNNING:
-            self._forfeit_resume(next(iter(self.graph_faults)))
+        if self.state == STOPPING and self.graph_faults:
+            self._fault_while_paused(next(iter(self.graph_faults)))
         if self.state == RUNNING:
             if self.graph_faults:
                 cause = next(iter(self.graph_faults))
@@ -355,6 +440,9 @@ class Supervisor:
             if self.last_receipt is None or mono - self.last_receipt > self.limits.max_input_age:
                 self.events.append((INPUT_TIMEOUT, f'no accepted wrench for {self.limits.max_input_age} s'))
                 return self._stop(INPUT_TIMEOUT, mono)
+        guiding = self._guiding_check(mono)
+        if guiding is not None:
+            return guiding
         if self.state == STOPPING:
             return self._ramp_command(mono)
         return None
@@ -381,9 +469,15 @@ class Supervisor:
         self.events.append((cause, detail))
 
     # The graph --------------------------------------------------------------------------
-    def set_graph(self, wrench_publishers: int, twist_publishers: int):
-        """Publisher counts on the wrench topic and on the twist topic (ours included)."""
+    def set_graph(self, wrench_publishers: int, twist_publishers: int, device_publishers: int = 0,
+                  stop_publishers: int = 0):
+        """Publisher counts on the wrench topic, the twist topic (ours included), the
+        enabling device's and the protective stop's."""
         faults = {}
+        if device_publishers > 1:
+            faults[DEVICE_PUBLISHERS] = f'{device_publishers} publishers on the enabling device topic'
+        if stop_publishers > 1:
+            faults[STOP_PUBLISHERS] = f'{stop_publishers} publishers on the protective stop topic'
         if wrench_publishers > 1:
             faults[WRENCH_PUBLISHERS] = f'{wrench_publishers} publishers on the wrench topic'
         if twist_publishers > 1:
@@ -397,7 +491,7 @@ class Supervisor:
         """The publisher faults that are an ERROR now (another twist source is fine while
         disabled: that is what disabled is for)."""
         faults = {c: d for c, d in self.graph_faults.items()
-                  if c == WRENCH_PUBLISHERS or self.state != DISABLED}
+                  if c != TWIST_PUBLISHERS or self.state != DISABLED}
         return '; '.join(faults.values())
 
     # Enable -----------------------------------------------------------------------------
@@ -408,11 +502,16 @@ class Supervisor:
                 return True, 'already enabled', None
             if self.state == STOPPING:
                 return False, f'refused: still stopping ({self.stop_reason})', None
+            if self.state == PAUSED and self.resume_until is not None:
+                return False, (f'refused: paused ({self.stop_reason}): follows again on fresh input within '
+                               'resume_window, else latches'), None
+            if self.state == PAUSED:
+                return True, 'already enabled (paused: hold the enabling device)', None
             refusal = self.enable_refusal(mono)
             if refusal:
                 return False, f'refused: {refusal}', None
-            cleared = f' (cleared the {self.state} {self.stop_reason} stop)' if self.state in (LATCHED, PAUSED) else ''
-            self._arm()
+            cleared = f' (cleared the latched {self.stop_reason} stop)' if self.state == LATCHED else ''
+            self._arm(mono)
             return True, 'enabled' + cleared, None
         if self.state == DISABLED:
             return True, 'already disabled', None
@@ -423,6 +522,7 @@ class Supervisor:
             self.ramp.end_state = DISABLED
             return True, 'disabling: stopping', None
         self.state = DISABLED
+        self.arm.stop()
         return True, 'disabled', Command(np.zeros(6), None, DISABLE)
 
     def enable_refusal(self, mono: float) -> str:
@@ -442,21 +542,25 @@ class Supervisor:
                                          p.enabled, p.deadband):
             if on and abs(value) > band:
                 return f'{axis} reads {value:.2f}, outside its deadband {band}: let go first'
-        return ''
+        return self.guiding_refusal(mono)
 
-    def _arm(self):
+    def _arm(self, mono: float):
         self.law.reset()
         self.law.gain_scale = 1.0
         self.ringing.reset()
         self._law_receipt = None
         self.ramp = None
         self.resume_until = None
+        self.speed_cap = None if self.servo_code not in SERVO_DECELERATES else np.zeros(2)
+        self.arm.start(mono, self.arm.age(mono) <= self.limits.max_input_age)
         self.state = RUNNING
 
     # Stops ------------------------------------------------------------------------------
     def _stop(self, reason: str, mono: float, end_state: str = LATCHED) -> Command:
-        if reason != DISABLE:
+        if reason in FAULTS:
             self.faults[reason] += 1
+        elif reason in PAUSES:
+            self.pauses[reason] += 1
         self.stop_reason = reason
         velocity = self.law.velocity.copy()
         if self._law_receipt is not None:       # the arm held the last command until now
@@ -467,10 +571,11 @@ class Supervisor:
         self.resume_until = None
         if reason in RESUMABLE and end_state == LATCHED and self.limits.resume_window > 0.0:
             end_state, self.resume_until = PAUSED, mono + self.limits.resume_window
+            self.stale_since = mono
         if reason in IMMEDIATE or not np.any(velocity):
             self.law.velocity[:] = 0.0
             self.ramp = None
-            self.state = end_state
+            self._end(end_state, mono)
             return Command(np.zeros(6), None, reason)
         self.ramp = Ramp(mono, velocity, ramp_duration(velocity), end_state)
         self.state = STOPPING
@@ -479,58 +584,21 @@ class Supervisor:
     def _ramp_command(self, mono: float) -> Command:
         ramp = self.ramp
         if ramp.done(mono):
-            self.state, self.ramp = ramp.end_state, None
+            self.ramp = None
             self.law.travel(ramp.velocity, ramp.travel_time(mono))
             self.law.velocity[:] = 0.0
+            self._end(ramp.end_state, mono)
             return Command(np.zeros(6), None, self.stop_reason)
-        return Command(self.law.twist(ramp.at(mono)), None, self.stop_reason)
+        velocity = ramp.at(mono)
+        self.arm.commanded(velocity, mono)
+        return Command(self.law.twist(velocity), None, self.stop_reason)
 
-    # Resuming after stale input ------------------------------------------------------------
-    def enabling_device_held(self, mono: float) -> bool:
-        """Whether the person holds the enabling device now: resuming needs it. No device is
-        read yet, so it counts as held."""
-        return True
-
-    def _may_resume(self, mono: float) -> bool:
-        return (self.resume_until is not None and mono <= self.resume_until and not self.graph_faults
-                and (self.ramp is None or self.ramp.end_state == PAUSED) and self.enabling_device_held(mono))
-
-    def _resume(self, mono: float, silence: float | None):
-        """Follow again from the velocity commanded now (the ramp's, or rest): the law's
-        acceleration limits take it from there. The travel bound counts the ramp's motion."""
-        velocity = np.zeros(3)
-        if self.ramp is not None:
-            velocity = self.ramp.at(mono)
-            self.law.travel(self.ramp.velocity, self.ramp.travel_time(mono))
-        self.law.velocity = velocity
-        self._law_receipt, self.ramp, self.resume_until = None, None, None
-        self.resumed[self.stop_reason] += 1
-        self.events.append((RESUMED, f'fresh input after {silence or 0.0:.3f} s without: following again '
-                            f'(the {self.stop_reason} stop, {self.limits.resume_window} s window)'))
-        self.state = RUNNING
-
-    def _forfeit_resume(self, cause: str):
-        """A fault that is not about time during a stale-input stop: it latches."""
-        if self.resume_until is None:
-            return
-        self.resume_until = None
-        self.faults[cause] += 1
-        self.stop_reason = cause
-        if self.state == PAUSED:
-            self.state = LATCHED
-        elif self.state == STOPPING:
-            self.ramp.end_state = LATCHED
-
-    def _expire_resume(self, mono: float):
-        if self.resume_until is None or mono <= self.resume_until:
-            return
-        self.resume_until = None
-        self.events.append((RESUME_WINDOW_OVER, f'no fresh input within resume_window '
-                            f'{self.limits.resume_window} s of the {self.stop_reason} stop: latched'))
-        if self.state == PAUSED:
-            self.state = LATCHED
-        elif self.state == STOPPING:
-            self.ramp.end_state = LATCHED
+    def _end(self, state: str, mono: float):
+        """A stop is over: the arm was sent zero."""
+        self.state = state
+        self.arm.commanded(np.zeros(3), mono)
+        if state != PAUSED:
+            self.arm.stop()
 
     def _speed_limits(self) -> np.ndarray:
         p = self.law.params
@@ -538,3 +606,187 @@ class Supervisor:
 
     def set_limits(self, limits: SafetyLimits):
         self.limits = limits
+
+    # Hand guiding ------------------------------------------------------------------------
+    def device_held(self, mono: float) -> bool:
+        """The enabling device's last message is true and at most DEVICE_MAX_AGE old."""
+        return self.device is not None and self.device[0] and mono - self.device[1] <= DEVICE_MAX_AGE
+
+    def on_enabling_device(self, held: bool, publisher, mono: float) -> Command | None:
+        if not self.guiding.require_enabling_device:
+            return None
+        held = bool(held)
+        if publisher is not None and publisher != self.device_publisher:
+            if self.device_publisher is not None and self.device is not None and \
+                    mono - self.device[1] <= DEVICE_MAX_AGE:
+                return self._guiding_fault(DEVICE_PUBLISHERS, 'an enabling device message from a second '
+                                           'publisher', mono)
+            self.device_publisher = publisher
+        if self.device is not None and held != self.device[0]:
+            since = mono - self.device_changed
+            self.device_changed = mono
+            if since < DEVICE_MIN_TOGGLE:
+                self.device = (held, mono)
+                return self._guiding_fault(DEVICE_CHATTER, f'the enabling device changed twice within '
+                                           f'{since * 1e3:.0f} ms (a hand takes >= '
+                                           f'{DEVICE_MIN_TOGGLE * 1e3:.0f} ms)', mono)
+        elif self.device is None:
+            self.device_changed = mono
+        self.device = (held, mono)
+        if held:
+            return self._resume(mono)
+        if self.state == RUNNING:
+            self.events.append((DEVICE_RELEASED, 'the enabling device was released: ramping to zero, '
+                                'follows again when it is held'))
+            return self._stop(DEVICE_RELEASED, mono, end_state=PAUSED)
+        return None
+
+    def on_protective_stop(self, engaged: bool, mono: float) -> Command | None:
+        self.protective_stop = bool(engaged)
+        if engaged:
+            return self._guiding_fault(PROTECTIVE_STOP, 'the protective stop is engaged', mono)
+        return None
+
+    def on_servo_status(self, code: int, mono: float) -> Command | None:
+        code = int(code)
+        if code not in SERVO_CODES:
+            self.faults_seen(INVALID_SERVO_STATUS, f'Servo status {code} is no StatusCode (-1 to 6)')
+            return None
+        before, self.servo_code = self.servo_code, code
+        if code in SERVO_DECELERATES:
+            if self.speed_cap is None:
+                self.speed_cap = self._speeds()
+        else:
+            self.speed_cap = None
+        if code in SERVO_HALTS and before != code:
+            return self._guiding_fault(SERVO_HALT, f'Servo status {code}: {SERVO_CODES[code]}', mono)
+        return None
+
+    def on_arm_pose(self, position, quaternion, frame_id: str, mono: float) -> Command | None:
+        problem = pose_problem(position, quaternion)
+        if problem:
+            self.faults_seen(INVALID_ARM_POSE, problem)
+            return None
+        if frame_id != self.guiding.arm_frame_id:
+            self.faults_seen(ARM_POSE_WRONG_FRAME, f'arm_pose in {frame_id!r}, expected '
+                             f'{self.guiding.arm_frame_id!r}')
+            return None
+        found = self.arm.pose(position, quaternion, mono)
+        if self.speed_cap is not None:
+            self.arm.reanchor()          # Servo slows the arm: slower than commanded is right
+        elif found is not None and self.state in (RUNNING, STOPPING, PAUSED):
+            kind, detail = found
+            return self._guiding_fault(ARM_MOVING if kind == 'still' else ARM_NOT_FOLLOWING, detail, mono)
+        return None
+
+    def guiding_refusal(self, mono: float) -> str:
+        """Why hand guiding refuses ~/enable now ('' when it does not)."""
+        if self.protective_stop:
+            return 'the protective stop is engaged: release it first'
+        if self.servo_code in SERVO_HALTS:
+            return f'Servo reports {self.servo_code} ({SERVO_CODES[self.servo_code]})'
+        if self.guiding.require_enabling_device and not self.device_held(mono):
+            return 'the enabling device is not held'
+        if self.guiding.require_arm_feedback and self.arm.age(mono) > self.limits.max_input_age:
+            return 'no fresh arm_pose (require_arm_feedback)'
+        return ''
+
+    def _guiding_check(self, mono: float) -> Command | None:
+        """At each tick: the device gone silent, the pose gone stale."""
+        if self.state not in (RUNNING, PAUSED):
+            return None
+        if self.state == PAUSED and self.graph_faults:
+            return self._fault_while_paused(next(iter(self.graph_faults)))
+        if self.guiding.require_arm_feedback and self.arm.age(mono) > self.limits.max_input_age:
+            return self._guiding_fault(ARM_POSE_STALE, f'no arm_pose for {self.limits.max_input_age} s', mono)
+        if self.state == RUNNING and self.guiding.require_enabling_device and not self.device_held(mono):
+            self.events.append((DEVICE_SILENT, f'no enabling device message for {DEVICE_MAX_AGE} s: '
+                                'ramping to zero'))
+            return self._stop(DEVICE_SILENT, mono, end_state=PAUSED)
+        return None
+
+    def _guiding_fault(self, cause: str, detail: str, mono: float) -> Command | None:
+        """A hand-guiding fault: counted, and a stop in every state but disabled and latched."""
+        self.faults_seen(cause, detail)
+        if self.state == RUNNING or (self.state == STOPPING and cause in IMMEDIATE):
+            return self._stop(cause, mono)
+        return self._fault_while_paused(cause)
+
+    def _fault_while_paused(self, cause: str) -> None:
+        """A fault while paused (or ramping to the pause) latches: the arm stays still."""
+        self.resume_until = None
+        if self.state == PAUSED:
+            self.faults[cause] += 1
+            self.stop_reason, self.state = cause, LATCHED
+            self.arm.stop()
+        elif self.state == STOPPING and self.ramp.end_state == PAUSED:
+            self.faults[cause] += 1
+            self.stop_reason, self.ramp.end_state = cause, LATCHED
+        return None
+
+    def _may_resume(self, mono: float) -> bool:
+        """On an accepted wrench, stopping or paused: whether it follows again now."""
+        if self.resume_until is not None:        # stopped for stale input: fresh input is back
+            return (mono <= self.resume_until and self.last_receipt > self.stale_since and not self.graph_faults
+                    and self._device_ok(mono))
+        return self.state == PAUSED and self.device_held(mono)   # held while the input was away
+
+    def _device_ok(self, mono: float) -> bool:
+        return not self.guiding.require_enabling_device or self.device_held(mono)
+
+    def _resume(self, mono: float, silence: float | None = None) -> Command | None:
+        """Follow from the velocity the arm has now (the ramp's, or rest: the law's
+        acceleration limits take it from there), once the input is fresh and, after a stop
+        for stale input, within resume_window (until then it stays paused). The travel
+        bound counts the stop's motion."""
+        if self.last_receipt is None or mono - self.last_receipt > self.limits.max_input_age:
+            return None
+        if self.resume_until is not None and not self._may_resume(mono):
+            return None
+        if self.state == STOPPING and self.ramp.end_state == PAUSED:
+            self.law.travel(self.ramp.velocity, self.ramp.travel_time(mono))
+            self.law.velocity[:] = self.ramp.at(mono)
+        elif self.state != PAUSED:
+            return None
+        if self.resume_until is not None:
+            self.resumed[self.stop_reason] += 1
+            self.events.append((RESUMED, f'fresh input after {silence or 0.0:.3f} s without: following again '
+                                f'(the {self.stop_reason} stop, {self.limits.resume_window} s window)'))
+        else:
+            self.events.append(('device_held', 'the enabling device is held: following again'))
+        self.ramp, self.state, self.resume_until = None, RUNNING, None
+        self._law_receipt = None
+        return None
+
+    def _expire_resume(self, mono: float):
+        """No fresh input within resume_window of a stop for stale input: it latches."""
+        if self.resume_until is None or mono <= self.resume_until:
+            return
+        self.resume_until = None
+        self.events.append((RESUME_WINDOW_OVER, f'no fresh input within resume_window '
+                            f'{self.limits.resume_window} s of the {self.stop_reason} stop: latched'))
+        if self.state == PAUSED:
+            self.state = LATCHED
+            self.arm.stop()
+        elif self.state == STOPPING:
+            self.ramp.end_state = LATCHED
+
+    def _speeds(self) -> np.ndarray:
+        v = self.law.velocity
+        return np.array([math.hypot(v[0], v[1]), abs(v[2])])
+
+    def _hold_speed(self) -> np.ndarray:
+        """While Servo decelerates the commanded speeds may fall, never rise."""
+        v = self.law.velocity
+        linear, angular = self._speeds()
+        if linear > self.speed_cap[0]:
+            v[:2] *= self.speed_cap[0] / linear
+        if angular > self.speed_cap[1]:
+            v[2] *= self.speed_cap[1] / angular
+        self.speed_cap = self._speeds()
+        return self.law.twist(v)
+
+    def _measured_travel(self, mono: float):
+        """With a fresh measured pose the law's travel is the arm's, not its own integral."""
+        if self.arm.reference is not None and self.arm.age(mono) <= self.limits.max_input_age:
+            self.law.position, self.law.yaw = self.arm.travel()

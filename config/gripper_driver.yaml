@@ -1,5 +1,6 @@
-# Default parameters of gripper_driver (the values the node declares), for
-# `--ros-args --params-file`. Descriptions, units and ranges: `ros2 param describe`.
+# Generated from gripper_driver/parameters.yaml by `python -m msg_conventions.params --write`:
+# the node's defaults, for `--ros-args --params-file`. Descriptions, units and
+# ranges: `ros2 param describe`, or docs/driver.md.
 gripper_driver:
   ros__parameters:
     autostart: true
@@ -22,5 +23,6 @@ gripper_driver:
     sim_rate: 100.0
     sim_realism: full
     sim_seed: 0
+    sim_wrench_timeout: 0.1
     velocity_max_gap: 0.1
     velocity_window: 3

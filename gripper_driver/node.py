@@ -54,6 +54,7 @@ from std_srvs.srv import SetBool
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
 from msg_conventions.frozen import FrozenSignal
+from msg_conventions.params import load_spec
 from msg_conventions.ros import (
     Health,
     RateMeter,
@@ -63,45 +64,19 @@ from msg_conventions.ros import (
     pose_msg,
     run_node,
     sensor_qos_overrides,
+    stamp_to_ns,
 )
 from msg_conventions.wire import JointStateWriter, VectorsWriter
 
 from .backend import ERROR, WARN, BackendError, GraspCommand, Sample
 from .grip_command import GripCommandRefused, GripGate
 from .joints import JointCompleter
-from .protocols import PROTOCOLS
 from .protocols.drops import implausible
-from .serial_backend import MAX_BAUD, serial_backend
-from .sim_backend import SIM_PARAMETERS, sim_backend
+from .serial_backend import serial_backend
+from .sim_backend import TOPIC, sim_backend
 from .velocity import VelocityFilter
 
-PARAMETERS = {
-    'backend': ('', 'where samples come from: serial (hardware on `port`) or sim (the grasp '
-                    'simulator); empty: serial when a port is given, else sim'),
-    'protocol': ('taislab_v8', f'serial protocol, one of {list(PROTOCOLS)}'),
-    'port': ('', 'serial port path, e.g. /dev/ttyACM0 (a missing port is retried until it appears)'),
-    'baud': (0, "baud rate; 0 = the protocol's (taislab_v8 500000, phri_frame_v1 1000000); else at "
-                "least what the protocol's samples need and at most 12 Mbaud", (0, MAX_BAUD)),
-    'gripper': (names.DEFAULT_GRIPPER,
-                'gripper description: a shipped name (taislab_4f_compliant, uma_2f_rigid) or a YAML path'),
-    'frame_id': (names.DEFAULT_FRAME, 'frame_id of the published joint states'),
-    'close_mode': ('pwm', '~/grip true closes by goal PWM (pwm) or by a current limit (current)'),
-    'close_pwm': (0.28, 'closing goal PWM duty ratio in [0, 1] (0.28 = 250 of 885, the paper\'s grasp)'),
-    'close_current': (0.5, 'closing current limit [A] (close_mode current; phri_frame_v1 only)'),
-    'open_pwm': (0.15, 'opening PWM duty ratio in [0, 1]'),
-    'heartbeat_timeout': (0.5, 'phri_frame_v1: the device relaxes if the host is silent this long [s]',
-                          (0.01, 60.0, 's')),
-    'reconnect_period': (0.5, 'seconds between attempts to (re)open a missing port', (0.01, 60.0, 's')),
-    'silence_timeout': (1.0, 'seconds without bytes after which the link is reported silent',
-                        (0.01, 60.0, 's')),
-    'velocity_window': (3, 'moving-average size of the joint-velocity filter (samples)', (1, 1000)),
-    'velocity_max_gap': (0.1, 'a longer time step between samples restarts the velocity filter [s]',
-                         (0.001, 10.0, 's')),
-    'diagnostics_period': (1.0, 'seconds between /diagnostics reports', (0.01, 3600.0, 's')),
-    'autostart': (True, 'configure and activate at start-up (false: wait for the lifecycle '
-                        'services, e.g. ros2 lifecycle set)'),
-    **SIM_PARAMETERS,
-}
+SPEC = load_spec('gripper_driver')     # gripper_driver/parameters.yaml
 
 
 BACKENDS = {'serial': serial_backend, 'sim': sim_backend}
@@ -121,7 +96,7 @@ class GripperDriverNode(LifecycleNode):
         # nothing is published once deactivate has returned.
         self._streaming_lock = threading.Lock()
         self._streaming = False
-        declare_parameters(self, PARAMETERS)     # (a bad one raises: destroy_node must work by now)
+        declare_parameters(self, SPEC)     # (a bad one raises: destroy_node must work by now)
         self.frame_id = self.param('frame_id')
         self.backend_name = self.param('backend') or ('serial' if self.param('port') else 'sim')
         self.description = None
@@ -135,6 +110,7 @@ class GripperDriverNode(LifecycleNode):
         self._rate = RateMeter()
         self.create_service(SetBool, '~/grip', self.on_grip)
         self.grip_gate = None
+        self.person_subscription = None     # sim_profile topic: the person's wrench (arm_sim)
         self.grip_refused: dict[str, int] = {}
         self.create_subscription(JointState, names.GRIP_CMD, self.on_grip_cmd, contract_qos())
         self.health = Health(self, 'driver', self.param('diagnostics_period'), self.report)
@@ -180,7 +156,7 @@ class GripperDriverNode(LifecycleNode):
             raise BackendError('backend serial needs a port (e.g. -p port:=/dev/ttyACM0)')
         if self.backend_name not in BACKENDS:
             raise BackendError(f'unknown backend {self.backend_name!r}; expected one of {sorted(BACKENDS)}')
-        values = {name: self.param(name) for name in PARAMETERS}
+        values = {p.name: self.param(p.name) for p in SPEC}
         self.backend = BACKENDS[self.backend_name](
             self.description, values, self.grasp, logger=self.get_logger(),
             now_ns=lambda: self.get_clock().now().nanoseconds)
@@ -192,6 +168,9 @@ class GripperDriverNode(LifecycleNode):
         self.limb_truth = (self.sensor_publisher(PoseStamped, names.GROUND_TRUTH_LIMB_POSE)
                            if self.backend_name == 'sim' else None)
         self.grip_gate = GripGate(self.description, closed=(self.backend_name == 'sim'))
+        if self.backend_name == 'sim' and self.param('sim_profile') == TOPIC:
+            self.person_subscription = self.create_subscription(
+                WrenchStamped, names.PERSON_WRENCH, self.on_person_wrench, contract_qos())
         self.backend.start(self.on_sample)
 
     def new_velocity_filter(self) -> VelocityFilter:
@@ -247,6 +226,9 @@ class GripperDriverNode(LifecycleNode):
         if self.backend is not None:
             self.backend.stop()
             self.backend = None
+        if self.person_subscription is not None:
+            self.destroy_subscription(self.person_subscription)
+            self.person_subscription = None
         for publisher in self.publishers_:
             self.destroy_lifecycle_publisher(publisher)
         self.publishers_ = []
@@ -314,6 +296,17 @@ class GripperDriverNode(LifecycleNode):
             response.success, response.message = False, str(exc)
             self.get_logger().warning(f'~/grip {request.data} failed: {exc}')
         return response
+
+    def on_person_wrench(self, msg: WrenchStamped):
+        """sim_profile topic: the simulated person's wrench on the grasp, for the simulator."""
+        if msg.header.frame_id != self.frame_id:
+            return self.drop('person_wrench_frame', f'a person/wrench in {msg.header.frame_id!r}, '
+                             f'not {self.frame_id!r}: not applied')
+        w = msg.wrench
+        try:
+            self.backend.set_person_wrench(stamp_to_ns(msg.header.stamp), (w.force.x, w.force.z, w.torque.z))
+        except ValueError as exc:
+            self.drop('person_wrench_non_finite', str(exc))
 
     def on_grip_cmd(self, msg: JointState):
         try:

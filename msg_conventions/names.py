@@ -1,9 +1,14 @@
 """Names and values of the interface contract (docs/interface.md): topics, frames, joints,
-wrench axes, the default gripper and the publishers' QoS. No other module spells them."""
+wrench axes, the default gripper and the publishers' QoS. No other module spells them, but
+for the defaults the nodes share: parameters.yaml beside this file holds those (params.py)."""
+from .params import SHARED_SPEC
 
 NAMESPACE = '/gripper'
-DEFAULT_FRAME = 'gripper_link'
-DEFAULT_GRIPPER = 'taislab_4f_compliant'
+DEFAULT_FRAME = SHARED_SPEC.default('frame_id')
+DEFAULT_GRIPPER = SHARED_SPEC.default('gripper')
+# [s] the age of the newest input a controller still acts on (the default of both
+# controllers' `max_input_age`); what must span it derives from it.
+MAX_INPUT_AGE = SHARED_SPEC.default('max_input_age')
 
 JOINT_STATES = 'joint_states'
 ACTUATOR_CURRENT = 'actuator_current'
@@ -18,6 +23,11 @@ CONTACT_FORCES = 'contact_forces'      # estimator: per-finger normal / tangenti
 INTENT = 'intent'                      # estimator: the intended force in the X-Z plane, zero for none
 LIMB_POSE = 'limb_pose'                # estimator: the forearm's estimated displacement in the grasp
 DIAGNOSTICS = '/diagnostics'
+# Hand guiding (the compliance controller's further inputs)
+ENABLING_DEVICE = 'enabling_device'    # std_msgs/Bool: true only while held, >= 20 Hz
+PROTECTIVE_STOP = 'protective_stop'    # std_msgs/Bool: true stops now and latches
+SERVO_STATUS = 'servo_status'          # std_msgs/Int8: MoveIt Servo's StatusCode
+ARM_POSE = 'arm_pose'                  # geometry_msgs/PoseStamped: gripper_link in the arm's base frame
 
 # Per-finger joint roles, in the order the core's arrays use: [θa, θ1, θ2].
 JOINT_ROLES = ('actuator', 'proximal', 'distal')
@@ -33,10 +43,11 @@ WRENCH_UNITS = {'force_x': 'N', 'force_z': 'N', 'torque_z': 'N·m'}
 QOS_DEPTH = 10
 
 # The queue of a subscription to a per-sample topic (joint_states, interaction_wrench): the
-# samples the controller's max_input_age (0.1 s) spans at the fastest device (500 Hz). A
-# consumer held up for that long (a 2-core machine under load) then loses nothing that
-# reached it; a sample older than that the controller refuses anyway.
-SAMPLE_QUEUE_DEPTH = 50
+# samples MAX_INPUT_AGE spans at the fastest device (50 at 0.1 s). A consumer held up for
+# that long (a 2-core machine under load) then loses nothing that reached it; a sample older
+# than that the controller refuses anyway.
+FASTEST_SAMPLE_RATE = 500.0   # [Hz]
+SAMPLE_QUEUE_DEPTH = round(MAX_INPUT_AGE * FASTEST_SAMPLE_RATE)
 
 # Levels of diagnostic_msgs/DiagnosticStatus.
 OK, WARN, ERROR = 0, 1, 2
@@ -69,3 +80,14 @@ CONTACT_QUANTITIES = ('normal', 'tangential', 'squeeze')
 def contact_force_names(n_fingers: int) -> tuple[str, ...]:
     """Names of `contact_forces` entries, finger by finger: finger{i}_normal, _tangential, _squeeze."""
     return tuple(f'finger{f}_{q}' for f in range(1, n_fingers + 1) for q in CONTACT_QUANTITIES)
+
+
+# The arm (arm_sim, or a real arm's state broadcaster and MoveIt Servo, remapped).
+ARM_BASE_FRAME = 'panda_link0'
+ARM_JOINT_STATES = 'arm/joint_states'
+ARM_POSE = 'arm_pose'                  # PoseStamped: gripper_link in the arm's base frame
+SERVO_STATUS = 'servo_status'          # std_msgs/Int8: MoveIt Servo's StatusCode
+# The simulated person (arm_sim): their wrench on the grasp, which the grasp simulator takes
+# (gripper_driver, backend sim, sim_profile topic), and where they pull it to.
+PERSON_WRENCH = 'person/wrench'        # WrenchStamped in gripper_link
+PERSON_TARGET = 'person/target'        # PoseStamped in the arm's base frame

@@ -19,6 +19,7 @@ from force_estimator.learned import ModelFileError
 from force_estimator.training import REGRESSOR_KINDS, TrainingError
 from gripper_model.description import DescriptionError, load_description
 from msg_conventions import names
+from msg_conventions.params import load_spec
 from phri_tools import synth
 from phri_tools.atomic import OutputError, atomic_output, check_output
 from phri_tools.bagio import BagError
@@ -54,7 +55,8 @@ def _add_estimator_options(parser, default_method='analytical'):
     parser.add_argument('--model', default='', help='model file from `phri train`')
     parser.add_argument('--filter', default='none', choices=FILTERS,
                         help="the estimator's output filter, as its `filter` parameter (default: %(default)s)")
-    parser.add_argument('--filter-window', type=int, default=5, metavar=f'1..{MAX_WINDOW}',
+    parser.add_argument('--filter-window', type=int, default=load_spec('force_estimator').default('filter_window'),
+                        metavar=f'1..{MAX_WINDOW}',
                         help='samples the moving average takes (default: %(default)s)')
 
 
@@ -249,14 +251,17 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_arguments(p)
     p.set_defaults(func=play.run)
 
-    p = sub.add_parser('demo', help='the live closed loop: simulated gripper, person and arm around the '
-                       'three nodes; --bag: replay a real recording through the force_estimator node')
+    p = sub.add_parser('demo', help='the live closed loop: the simulated Panda and person (arm_sim) and gripper '
+                       'around the three nodes; --bag: replay a real recording through the force_estimator node')
     p.add_argument('--bag', default=None, help='replay this bag instead (e.g. bags/real/interT1)')
     p.add_argument('--speed', type=float, default=4.0, help='replay speed factor (default: %(default)s)')
-    p.add_argument('--seconds', type=float, default=12.0,
-                   help="live: how long the person's script runs (default: %(default)s)")
+    p.add_argument('--seconds', type=float, default=14.0,
+                   help="live: how long the person's task runs (default: %(default)s, the whole 'guide' task)")
     p.add_argument('--pipeline', action='store_true',
-                   help='live: run the chain as the one gripper_pipeline process instead of three')
+                   help='live: run the chain as the one gripper_pipeline process (and arm_sim) instead of three')
+    p.add_argument('--no-view', action='store_true', help='live: without gripper_view (markers, Foxglove server)')
+    p.add_argument('--view-port', type=int, default=8765,
+                   help="live: gripper_view's Foxglove port (default: %(default)s)")
     p.add_argument('--plot', default='out/demo.png', help='where to write the plot')
     p.set_defaults(func=cmd_demo)
     return parser

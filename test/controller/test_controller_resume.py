@@ -1,6 +1,7 @@
 """A short dropout is a stop, not a latch, in the live controller: its wrench source, a real
 process, is stalled (SIGSTOP, as a starved core or a long pause would) while the controller
-follows it. Within resume_window the controller follows again by itself, from rest and under
+follows it (no enabling device required: it is not the point). Within resume_window the
+controller follows again by itself, from rest and under
 its acceleration limit; beyond it, it stays latched until ~/enable."""
 import signal
 import subprocess
@@ -91,7 +92,8 @@ class Loop:
 
 @pytest.fixture
 def loop():
-    with NodeProcess('compliance_controller.node', {'diagnostics_period': 0.2}) as controller:
+    with NodeProcess('compliance_controller.node', {'diagnostics_period': 0.2,
+                                                    'require_enabling_device': False}) as controller:
         assert controller.wait_for_output('compliance controller ready'), controller.text()
         with TestNode('resume_probe') as tn:
             loop = Loop(tn, controller)
@@ -113,16 +115,18 @@ def test_a_stall_shorter_than_the_window_stops_the_arm_and_it_follows_again_by_i
         loop.controller.text()
     with loop.lock:
         during = [t[0] for a, t, _ in loop.twists if stopped < a <= went_on]
-        after = [(t[0], stamp) for a, t, stamp in loop.twists if a > went_on]
+        after = [(t[0], stamp, a) for a, t, stamp in loop.twists if a > went_on]
     assert during and during[-1] == 0.0                   # the stop ramp ran down to zero
     assert np.all(np.diff(during) <= 0.0)
-    # Following again from rest, each step within the acceleration limit between the
-    # wrenches' stamps (the law steps by their receipt, which a stamp may lead by a little:
-    # 2 ms allowed).
-    speeds = np.array([s for s, _ in after])
-    stamps = np.array([stamp for _, stamp in after]) * 1e-9
-    assert speeds[0] <= PARAMS.max_linear_accel * 0.05
-    assert np.all(np.diff(speeds) <= PARAMS.max_linear_accel * (np.diff(stamps) + 0.002))
+    # Following again from rest (the first command after the pause is the law's from rest,
+    # over no time), then within the acceleration limit: the law steps by the wrenches'
+    # receipt, which lies between a wrench's stamp and its twist's arrival here (one clock),
+    # so k wrenches on the speed is at most max_linear_accel * (arrival k - stamp 0).
+    speeds = np.array([s for s, _, _ in after])
+    stamps = np.array([stamp for _, stamp, _ in after]) * 1e-9
+    arrivals = np.array([a for _, _, a in after]) * 1e-9
+    assert speeds[0] == 0.0
+    assert np.all(speeds <= PARAMS.max_linear_accel * (arrivals - stamps[0]))
     report = loop.state()
     assert report['state'] == 'running' and report['resumed_input_timeout'] == '1', report
     assert report['stops_input_timeout'] == '1'

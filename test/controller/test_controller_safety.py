@@ -36,6 +36,7 @@ from compliance_controller.safety import (
     TWIST_PUBLISHERS,
     WRENCH_PUBLISHERS,
     WRONG_FRAME,
+    HandGuiding,
     Ramp,
     RingingMonitor,
     SafetyLimits,
@@ -47,21 +48,29 @@ DT = 0.01
 EPOCH_NS = 1_765_000_000 * 10**9
 FRAME = 'gripper_link'
 LIMITS = SafetyLimits()
+NO_DEVICE = HandGuiding(require_enabling_device=False)
+
+
+# The constant law (no variable admittance): its commands are K f exactly.
+CONSTANT = ComplianceParams(variable_admittance=False)
 
 
 class Bench:
     """A supervisor fed at 100 Hz; the ROS clock and the monotonic clock advance together
     unless a test steps one of them."""
 
-    def __init__(self, params=None, sim_time=False, limits=LIMITS):
-        self.sv = Supervisor(ComplianceLaw(params or ComplianceParams()), limits, FRAME, sim_time)
+    def __init__(self, params=None, sim_time=False, limits=LIMITS, guiding=None):
+        self.sv = Supervisor(ComplianceLaw(params or CONSTANT), limits, FRAME, sim_time, guiding)
         self.mono = 100.0
         self.ros_ns = EPOCH_NS
         self.stamp_ns = EPOCH_NS
+        self.device = True          # the enabling device, held: a message with every wrench and tick
 
     def advance(self, seconds):
         self.mono += seconds
         self.ros_ns += int(round(seconds * 1e9))
+        if self.device:
+            self.sv.on_enabling_device(True, b'device', self.mono)
 
     def wrench(self, fx=0.0, fz=0.0, tz=0.0, *, fy=0.0, tx=0.0, frame=FRAME, stamp_ns=None,
                publisher=b'estimator', advance=True):
@@ -127,7 +136,7 @@ def test_one_command_per_accepted_wrench_with_its_stamp():
     b = Bench()
     commands = b.running(5.0)
     assert [c.stamp_ns for c in commands[-3:]] == [b.ros_ns - 2 * 10**7, b.ros_ns - 10**7, b.ros_ns]
-    assert twist_of(commands[-1])[0] == pytest.approx(ComplianceParams().gain[0] * 5.0, rel=1e-3)
+    assert twist_of(commands[-1])[0] == pytest.approx(CONSTANT.gain[0] * 5.0, rel=1e-3)
 
 
 @pytest.mark.parametrize('bad, cause', [
@@ -160,12 +169,13 @@ def test_each_rejection_stops_the_arm_with_a_ramp_and_latches(bad, cause):
 
 
 def test_the_stop_ramp_is_bounded_in_deceleration_and_time():
-    # The highest linear speed, and the highest angular speed the gain and torque limits allow.
-    params = ComplianceParams(gain=(0.0027, 0.0027, 0.043), lowpass_cutoff_hz=50.0, max_linear_speed=0.25,
-                              max_angular_speed=1.0, max_travel=1.0, max_travel_angle=math.pi)
+    # The highest speeds the ranges allow (the highest gains reach them).
+    params = ComplianceParams(gain=(0.0134, 0.0134, 7.0), lowpass_cutoff_hz=50.0, max_linear_speed=0.25,
+                              max_angular_speed=1.0, max_angular_accel=10.0, max_travel=1.0,
+                              max_travel_angle=math.pi, variable_admittance=False)
     b = Bench(params, limits=SafetyLimits(force_limit=140.0, torque_limit=6.0))
     b.running(139.0, 0.0, 5.9)
-    assert b.sv.law.velocity[0] == pytest.approx(0.25) and b.sv.law.velocity[2] == pytest.approx(0.043 * 5.9)
+    assert b.sv.law.velocity[0] == pytest.approx(0.25) and b.sv.law.velocity[2] == pytest.approx(1.0)
     commands, times = [], []
     while b.sv.state != LATCHED:
         command = b.tick(0.005)
@@ -247,7 +257,7 @@ def test_the_law_steps_by_receipt_time_not_by_stamps():
     b = Bench()
     b.stream(ENABLE_MIN_ACCEPTED, 0.0)
     assert b.sv.set_enabled(True, b.mono)[0]
-    reference = ComplianceLaw(ComplianceParams())
+    reference = ComplianceLaw(CONSTANT)
     stamp = b.ros_ns
     for k in range(15):
         stamp += 5_000_000
@@ -351,7 +361,7 @@ def test_sim_time_jumping_ahead_at_once_is_a_jump_too():
 
 
 # -- the ringing monitor ----------------------------------------------------------------------
-SPEED_LIMITS = np.array([0.2, 0.2, 0.5])      # ComplianceParams' defaults (vx, vz, wz)
+SPEED_LIMITS = np.array([0.2, 0.2, 0.8])      # ComplianceParams' defaults (vx, vz, wz)
 
 
 def reversals(monitor, period, amplitudes, axis=0, start=0.0):
@@ -383,31 +393,38 @@ def test_a_person_guiding_back_and_forth_once_a_second_is_not_ringing():
 
 
 def test_a_growing_oscillation_slower_than_the_half_period_is_ringing():
-    # 1 s half periods are a person's pace unless each swing is larger than the one before:
-    # the first reversal counts one, the second (growing) is the ringing.
-    assert reversals(RingingMonitor(), 1.0, [0.05, 0.06, 0.07]) == [False, False, True]
+    # 1 s half periods are a person's pace unless each swing is at least 1.25 times the one
+    # before: the first reversal counts one, the second (growing) is the ringing.
+    assert reversals(RingingMonitor(), 1.0, [0.05, 0.065, 0.085]) == [False, False, True]
     assert reversals(RingingMonitor(), 1.0, [0.07, 0.06, 0.05]) == [False, False, False]
+    # A person's swings vary: in the authors' guiding (complT1) by up to 12 % one to the next.
+    assert not any(reversals(RingingMonitor(), 1.0, [0.05, 0.056, 0.05, 0.056, 0.063, 0.056]))
+
+
+def test_a_fast_oscillation_that_dies_out_is_not_ringing():
+    # Each swing 0.7 of the last (a loop with margin, after a jolt): no alarm.
+    assert not any(reversals(RingingMonitor(), 0.25, [0.1 * 0.7 ** k for k in range(6)]))
 
 
 def test_a_ringing_loop_halves_the_gains_once_then_a_second_ringing_stops_it():
-    # 15 N alternating every quarter second: 0.03 m/s, and 0.015 m/s at half the gain, both
-    # beyond 5 % of the 0.2 m/s limit.
+    # 10 N alternating every quarter second: 0.1 m/s (reversed within 0.2 s at 1 m/s^2), and
+    # 0.05 m/s at half the gain, both beyond 5 % of the 0.2 m/s limit.
     b = Bench()
-    b.running(15.0)
-    gain = ComplianceParams().gain[0]
+    b.running(10.0)
+    gain = CONSTANT.gain[0]
     law = b.sv.law
 
     def swing(fx):
         """Hold fx for a quarter second (25 wrenches): the filtered force follows it."""
         return b.stream(25, fx)
 
-    swing(-15.0)                                # the first reversal, 0.5 s after the start
+    swing(-10.0)                                # the first reversal, 0.5 s after the start
     assert law.gain_scale == 1.0
-    swing(15.0)                                 # a second one a quarter second later: ringing
+    swing(10.0)                                 # a second one a quarter second later: ringing
     assert law.gain_scale == 0.5 and b.sv.state == RUNNING
     assert ('ringing', 'the loop rings: gains lowered to 50% until the next enable') in b.sv.events
-    assert law.velocity[0] == pytest.approx(0.5 * gain * 15.0, rel=1e-2)
-    commands = swing(-15.0) + swing(15.0)
+    assert law.velocity[0] == pytest.approx(0.5 * gain * 10.0, rel=1e-2)
+    commands = swing(-10.0) + swing(10.0)
     assert b.sv.state == STOPPING and b.sv.stop_reason == OSCILLATION
     assert b.sv.faults[OSCILLATION] == 1
     stop = next(c for c in commands if c.reason == OSCILLATION)
@@ -483,7 +500,7 @@ def test_enable_refusals_name_the_axis_and_its_reading():
 def test_enable_needs_input_no_older_than_max_input_age():
     # Binary-exact times: a wrench exactly max_input_age ago is still input; a moment later not.
     limits = SafetyLimits(max_input_age=0.125)
-    sv = Supervisor(ComplianceLaw(), limits, FRAME)
+    sv = Supervisor(ComplianceLaw(), limits, FRAME, guiding=NO_DEVICE)    # the input is the point
     mono, ros = 64.0, EPOCH_NS
     for k in range(ENABLE_MIN_ACCEPTED):
         sv.on_wrench((0, 0, 0), (0, 0, 0), FRAME, ros + k, b'estimator', ros + k, mono)
@@ -559,9 +576,9 @@ def test_limits_changed_at_run_time_apply_to_the_next_wrench():
 @pytest.mark.parametrize('name, value', [('max_input_age', 1.0), ('force_limit', 200.0),
                                          ('torque_limit', math.nan)])
 def test_safety_limits_out_of_range_are_refused_with_their_name(name, value):
-    with pytest.raises(ParameterError, match=f'^{name} = '):
+    with pytest.raises(ParameterError, match=f"^parameter '{name}': must be within"):
         SafetyLimits(**{name: value})
-    with pytest.raises(ParameterError, match=f'^{name} = '):
+    with pytest.raises(ParameterError, match=f"^parameter '{name}': must be within"):
         LIMITS.with_changes(**{name: value})
 
 
@@ -585,10 +602,10 @@ def test_loosening_reasons_name_the_parameter_and_tightening_the_other_way_is_no
 
 
 # -- a short dropout is a stop, not a latch --------------------------------------------------
-GAIN_X = ComplianceParams().gain[0]
-ACCEL = ComplianceParams().max_linear_accel
+GAIN_X = CONSTANT.gain[0]
+ACCEL = CONSTANT.max_linear_accel
 WINDOW = LIMITS.resume_window
-PUSH = 40.0       # [N] 0.08 m/s: a stop ramp of 26 ms
+PUSH = 10.0       # [N] 0.1 m/s: a stop ramp of 32 ms
 
 
 def silence(b, seconds):
@@ -613,8 +630,10 @@ def assert_follows_again_without_a_jump(b, push, start_speed):
     assert commands[0].stamp_ns == b.ros_ns - 99 * 10**7       # the wrench's own stamp, as running
 
 
-def test_a_dropout_shorter_than_the_window_stops_then_fresh_input_resumes_without_enable():
-    b = Bench()
+@pytest.mark.parametrize('guiding', [None, NO_DEVICE])
+def test_a_dropout_shorter_than_the_window_stops_then_fresh_input_resumes_without_enable(guiding):
+    b = Bench(guiding=guiding)
+    b.device = guiding is None
     b.running(PUSH)
     ramp = silence(b, LIMITS.max_input_age + 0.2)       # the stop ramp ran out: paused, silent
     assert ramp[0].reason == INPUT_TIMEOUT and not np.any(ramp[-1].twist)
@@ -702,13 +721,11 @@ def test_a_zero_window_latches_as_before():
 
 
 def test_without_the_enabling_device_held_it_does_not_resume():
-    class Released(Supervisor):
-        def enabling_device_held(self, mono):
-            return False
     b = Bench()
-    b.sv = Released(ComplianceLaw(ComplianceParams()), LIMITS, FRAME)
     b.running(PUSH)
     silence(b, LIMITS.max_input_age + 0.2)
+    b.sv.on_enabling_device(False, b'device', b.mono)     # let go during the dropout
+    b.device = False
     assert all(c is None for c in b.stream(30, PUSH))
     silence(b, WINDOW)
     assert b.sv.state == LATCHED and not b.sv.resumed
@@ -731,4 +748,4 @@ def test_enable_during_the_pause_is_refused_for_the_stale_input():
     b.running(PUSH)
     silence(b, LIMITS.max_input_age + 0.2)
     ok, message, _ = b.sv.set_enabled(True, b.mono)     # fresh input would have resumed it
-    assert not ok and 'no wrench accepted for' in message and b.sv.state == PAUSED
+    assert not ok and 'follows again on fresh input' in message and b.sv.state == PAUSED

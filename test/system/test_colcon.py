@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from test.support.foxglove_client import free_port
 from test.support.paths import REPO
 from test.support.rosutil import NodeProcess
 
@@ -28,11 +29,13 @@ def installed(tmp_path_factory):
 
 def test_colcon_installs_executables_config_and_the_package_marker(installed):
     for executable in ('force_estimator', 'gripper_driver', 'compliance_controller', 'grip_controller',
-                       'gripper_pipeline', 'phri'):
+                       'arm_sim', 'gripper_pipeline', 'gripper_view', 'phri'):
         assert (installed / 'lib' / 'phri_gripper' / executable).exists(), executable
     share = installed / 'share' / 'phri_gripper'
     assert (share / 'package.xml').exists()
     assert (share / 'config' / 'grippers' / 'taislab_4f_compliant.yaml').exists()
+    assert (share / 'config' / 'foxglove' / 'phri_gripper.json').exists()
+    assert (share / 'config' / 'rviz' / 'phri_gripper.rviz').exists()
     assert (installed / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'phri_gripper').exists()
 
 
@@ -41,13 +44,17 @@ def test_colcon_installs_executables_config_and_the_package_marker(installed):
     ('gripper_driver', 'with the sim backend'),
     ('compliance_controller', 'compliance controller ready'),
     ('grip_controller', 'grip controller ready'),
+    ('arm_sim', 'arm_sim ready'),
     ('gripper_pipeline', 'with the sim backend'),
+    ('gripper_view', 'gripper view ready'),
 ])
 def test_installed_node_starts_and_stops_cleanly(installed, executable, ready):
     # What `source install/setup.bash` would set for this package (no ROS install here).
     site = next((installed / 'lib').glob('python3*/site-packages'))
     env = dict(os.environ, AMENT_PREFIX_PATH=str(installed), PYTHONPATH=str(site))
-    node = NodeProcess(None, executable=installed / 'lib' / 'phri_gripper' / executable, env=env)
+    # the view's Foxglove server on a port of its own, not the default another run may hold
+    params = {'foxglove_port': free_port()} if executable == 'gripper_view' else None
+    node = NodeProcess(None, params, executable=installed / 'lib' / 'phri_gripper' / executable, env=env)
     started = node.wait_for_output(ready, timeout=30)
     assert node.stop() == 0 and started, node.text()      # Ctrl-C: a clean, successful end
     if executable == 'force_estimator':
@@ -99,18 +106,20 @@ class LaunchFile:
 def test_the_launch_file_names_only_what_the_install_has(installed):
     share = installed / 'share' / 'phri_gripper'
     launch = LaunchFile(share / 'launch' / 'phri_gripper.launch.py')
-    assert {'gripper', 'backend', 'port', 'protocol', 'namespace', 'twist_topic'} <= set(launch.arguments)
+    assert {'gripper', 'backend', 'port', 'protocol', 'namespace', 'twist_topic', 'enabling_device_topic',
+            'protective_stop_topic', 'servo_status_topic', 'arm_pose_topic', 'view'} <= set(launch.arguments)
     assert launch.used_arguments == set(launch.arguments), 'an argument declared and unused, or used undeclared'
     ours = [n for n in launch.nodes if n[0] == 'phri_gripper']
-    assert {n[1] for n in ours} == {'gripper_driver', 'force_estimator', 'compliance_controller'}
+    assert {n[1] for n in ours} == {'gripper_driver', 'force_estimator', 'compliance_controller', 'gripper_view'}
     for _, executable, files, params, remaps in ours:
         assert (installed / 'lib' / 'phri_gripper' / executable).exists(), executable
         assert files == [executable], 'each node reads its own defaults'
         declared = yaml.safe_load((share / 'config' / f'{executable}.yaml').read_text())
         declared = declared[executable]['ros__parameters']      # = what the node declares
         assert params <= set(declared), (executable, params - set(declared))
-        for remapped_from in remaps:
-            assert remapped_from == 'twist_cmd' and executable == 'compliance_controller'
+        # the controller's output and its hand-guiding inputs, each remapped by an argument
+        controller_topics = {'twist_cmd', 'enabling_device', 'protective_stop', 'servo_status', 'arm_pose'}
+        assert set(remaps) == (controller_topics if executable == 'compliance_controller' else set())
     # robot_state_publisher gets the gripper's xacro, which exists for every shipped gripper
     (rsp,) = [n for n in launch.nodes if n[0] != 'phri_gripper']
     assert rsp[:2] == ('robot_state_publisher', 'robot_state_publisher') and rsp[3] == {'robot_description'}

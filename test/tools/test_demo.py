@@ -15,6 +15,7 @@ from gripper_model.description import load_description
 from msg_conventions import names
 from phri_tools.metrics import format_table, wrench_metrics
 from phri_tools.offline import estimate_bag
+from test.support.foxglove_client import free_port
 from test.support.paths import REAL_BAGS, REPO
 
 BAG = REAL_BAGS / 'interY1'       # the shortest real recording (31 s)
@@ -51,21 +52,27 @@ def test_phri_demo_of_a_missing_bag_is_a_clear_error(tmp_path):
 
 def test_phri_demo_live_closes_the_loop_the_arm_follows_the_push_and_the_twist(tmp_path):
     plot = tmp_path / 'live.png'
-    run = _phri_demo('--plot', plot, timeout=240)
-    # exit 0: every node exited 0, the servos were relaxed last, and 99 % of the lines
-    # written came back as twists (live_demo._report)
+    port = free_port()        # gripper_view's Foxglove server, not on the default another run may hold
+    run = _phri_demo('--plot', plot, '--view-port', port, timeout=300)
+    # exit 0: every node exited 0 and 99 % of the samples came back as twists (live_demo._report)
     assert run.returncode == 0, run.stdout + run.stderr
-    assert 'nodes exited with 0,0,0; servos relaxed at the end: yes' in run.stdout
-    # The person pushes toward +4 cm and twists toward +0.3 rad (live_demo.SCRIPT): the arm
-    # follows them, so it ends on their side in both, within the controller's travel limits.
-    arm = re.search(r'arm: ([+-][\d.]+) cm and ([+-][\d.]+) rad at the end \(furthest ([\d.]+) cm, ([\d.]+) rad\)',
+    assert 'nodes exited with 0,0,0,0' in run.stdout
+    assert f'view: watch it live in Foxglove at ws://localhost:{port}' in run.stdout
+    # The person (arm_sim's guide task) pushes toward +4 cm along the grasp's X and twists
+    # toward +0.3 rad about its Z first: the physics arm follows them, within the controller's
+    # travel limits.
+    arm = re.search(r'at most ([+-][\d.]+) cm along X and ([+-][\d.]+) rad about Z from the start, ([\d.]+) cm away',
                     run.stdout)
     assert arm, run.stdout
-    x_cm, yaw, furthest_cm, turn = map(float, arm.groups())
+    x_cm, yaw, furthest_cm = map(float, arm.groups())
     params = ComplianceParams()
-    assert 0.0 < x_cm and 0.0 < yaw
-    assert furthest_cm <= 100 * params.max_travel and turn <= params.max_travel_angle
+    assert 1.0 < x_cm <= 4.0 and 0.0 < yaw <= 0.3
+    assert furthest_cm <= 100 * params.max_travel and abs(yaw) <= params.max_travel_angle
+    assert 'servo_status codes seen (ticks): 0: ' in run.stdout
     chain = [line for line in run.stdout.splitlines() if line.startswith('chain:')]
     assert len(chain) == 1 and run.stdout.rstrip().splitlines()[-1] == chain[0]
+    assert re.search(r'arm travelled [\d.]+ cm', chain[0])
     assert plot.read_bytes()[:8] == PNG_MAGIC
+    # EGL (Mesa) is on this machine: the frames are rendered offscreen
+    assert (tmp_path / 'live_arm.png').read_bytes()[:8] == PNG_MAGIC, run.stdout
     assert 'Traceback' not in run.stderr
