@@ -70,6 +70,7 @@ BAUD = 500000                  # taislab_v8's
 NODE_MODULES = ('gripper_driver.node', 'force_estimator.node', 'compliance_controller.node')
 PIPELINE_MODULE = 'phri_live.pipeline'
 WARMUP_S = 2.0
+RECORDING_RATE = 100.0         # interT1's joint_states [Hz]
 BUSY = [sys.executable, '-c', 'while True: pass']      # one core held
 LABELS = {'three': 'three processes', 'one': 'one process (gripper_pipeline)',
           'three+view': 'three processes + gripper_view, a Foxglove client watching',
@@ -87,20 +88,28 @@ EVENTS = {
 
 # -- the writer (a process of its own) --------------------------------------------------------
 
-def lines_for(count: int) -> list[bytes]:
-    """The recording's grasp, played forward and back (no jump, no repeated line). Its first
-    rows are one identical line (the open hand), which the frozen-sensor check rightly
-    rejects after 0.5 s: they are left out."""
+def lines_for(count: int, rate: float = RECORDING_RATE) -> list[bytes]:
+    """The recording's grasp, played forward and back (no jump), at its own pace whatever the
+    rate: above its 100 Hz a line is the recording interpolated between two of its samples,
+    as a faster sensor would sample the same motion (played faster, the forearm's reversals
+    would come at a rate the controller rightly takes for its loop ringing). Its first rows
+    are one identical line (the open hand), which the frozen-sensor check rightly rejects
+    after 0.5 s: they are left out."""
     from phri_live.emulators import v8_degrees_from_bag, v8_line
-    lines = [v8_line(row) for row in v8_degrees_from_bag(REPO / 'bags' / 'real' / 'interT1')]
-    grasp = lines[next(i for i, line in enumerate(lines) if line != lines[0]):]
-    cycle = grasp + grasp[-2:0:-1]
-    return [cycle[i % len(cycle)] for i in range(count)]
+    degrees = v8_degrees_from_bag(REPO / 'bags' / 'real' / 'interT1')
+    lines = [v8_line(row) for row in degrees]
+    grasp = degrees[next(i for i, line in enumerate(lines) if line != lines[0]):]
+    cycle = np.concatenate([grasp, grasp[-2:0:-1]])
+    at = np.arange(count) * (RECORDING_RATE / rate)
+    low = np.floor(at).astype(int)
+    frac = (at - low)[:, None]
+    rows = cycle[low % len(cycle)] * (1.0 - frac) + cycle[(low + 1) % len(cycle)] * frac
+    return [v8_line(row) for row in rows]
 
 
 def writer(master_fd: int, rate: float, count: int, out: str):
     """Line i at start + i / rate; its CLOCK_REALTIME just before the write saved to `out`."""
-    lines = lines_for(count)
+    lines = lines_for(count, rate)
     sent = np.zeros(count, dtype=np.int64)
     period = 1e9 / rate
     start = time.monotonic_ns() + 20_000_000
@@ -398,7 +407,7 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
                 busy.kill()
                 busy.wait()
     sent = sent_all[warm:]
-    wire = wire_ns([len(line) for line in lines_for(warm + count)[warm:]], BAUD)
+    wire = wire_ns([len(line) for line in lines_for(warm + count, rate)[warm:]], BAUD)
     # the one explicit stop of a stale input is stamped when sent, well after the last sample
     arrivals = arrivals[arrivals[:, 1] <= sent[-1] + 20_000_000]
     resume_ms = math.nan if resumed_ns is None else (resumed_ns - stalled[1]) / 1e6
