@@ -23,6 +23,17 @@ Per-stage breakdown: the same run once more with every node process under
 publish and at each subscription callback's entry, keyed by the sample's stamp. Those hooks
 cost a few µs each, so a breakdown run's total is a little above the plain run's.
 
+Conditions (`--conditions`): `quiet` as above; `load` with one core held by a busy process
+(`python -c 'while True: pass'`, started before the nodes, ended after), as a robot PC's
+other work would; `stall` the same load, and the estimator (the pipeline, in one process)
+stopped with SIGSTOP for `--stall` seconds (0.3) in the middle of the measured lines, then
+let go on with SIGCONT: a long pause or a starved core. A stall row counts the controller's
+own stop twists (stamped within the stall) as no line's twist, and gives the time from
+SIGCONT to the controller following again (its report of `running`, stamped by its clock).
+Every row reads the nodes' last /diagnostics: the controller's stops and resumes, the
+samples the estimator and the wrenches the controller skipped for a newer one (over the
+whole stream, warm-up included).
+
 Baseline: the three processes once more, each spinning a SingleThreadedExecutor with
 spin_once(timeout_sec=0.1), as the nodes did before the events executor. Floor: three bare
 rclpy nodes (`bench.chain_bare`) passing the same topics with no computation, `rclpy.spin`
@@ -37,6 +48,7 @@ Writes bench/results/chain.md (chain_view.md with --view).
 """
 import argparse
 import json
+import math
 import os
 import random
 import signal
@@ -58,6 +70,8 @@ BAUD = 500000                  # taislab_v8's
 NODE_MODULES = ('gripper_driver.node', 'force_estimator.node', 'compliance_controller.node')
 PIPELINE_MODULE = 'phri_live.pipeline'
 WARMUP_S = 2.0
+RECORDING_RATE = 100.0         # interT1's joint_states [Hz]
+BUSY = [sys.executable, '-c', 'while True: pass']      # one core held
 LABELS = {'three': 'three processes', 'one': 'one process (gripper_pipeline)',
           'three+view': 'three processes + gripper_view, a Foxglove client watching',
           'one+view': 'one process + gripper_view, a Foxglove client watching',
@@ -74,23 +88,32 @@ EVENTS = {
 
 # -- the writer (a process of its own) --------------------------------------------------------
 
-def lines_for(count: int) -> list[bytes]:
-    """The recording's grasp, played forward and back (no jump, no repeated line). Its first
-    rows are one identical line (the open hand), which the frozen-sensor check rightly
-    rejects after 0.5 s: they are left out."""
+def lines_for(count: int, rate: float = RECORDING_RATE) -> list[bytes]:
+    """The recording's grasp, played forward and back (no jump), at its own pace whatever the
+    rate: above its 100 Hz a line is the recording interpolated between two of its samples,
+    as a faster sensor would sample the same motion (played faster, the forearm's reversals
+    would come at a rate the controller rightly takes for its loop ringing). Its first rows
+    are one identical line (the open hand), which the frozen-sensor check rightly rejects
+    after 0.5 s: they are left out."""
     from phri_live.emulators import v8_degrees_from_bag, v8_line
-    lines = [v8_line(row) for row in v8_degrees_from_bag(REPO / 'bags' / 'real' / 'interT1')]
-    grasp = lines[next(i for i, line in enumerate(lines) if line != lines[0]):]
-    cycle = grasp + grasp[-2:0:-1]
-    return [cycle[i % len(cycle)] for i in range(count)]
+    degrees = v8_degrees_from_bag(REPO / 'bags' / 'real' / 'interT1')
+    lines = [v8_line(row) for row in degrees]
+    grasp = degrees[next(i for i, line in enumerate(lines) if line != lines[0]):]
+    cycle = np.concatenate([grasp, grasp[-2:0:-1]])
+    at = np.arange(count) * (RECORDING_RATE / rate)
+    low = np.floor(at).astype(int)
+    frac = (at - low)[:, None]
+    rows = cycle[low % len(cycle)] * (1.0 - frac) + cycle[(low + 1) % len(cycle)] * frac
+    return [v8_line(row) for row in rows]
 
 
 def writer(master_fd: int, rate: float, count: int, out: str):
     """Line i at start + i / rate; its CLOCK_REALTIME just before the write saved to `out`."""
-    lines = lines_for(count)
+    lines = lines_for(count, rate)
     sent = np.zeros(count, dtype=np.int64)
     period = 1e9 / rate
     start = time.monotonic_ns() + 20_000_000
+    print('writing', flush=True)       # its start-up (a bag read) can take seconds on a loaded machine
     for i, line in enumerate(lines):
         deadline = start + int(i * period)
         while (delay := deadline - time.monotonic_ns()) > 0:
@@ -101,8 +124,11 @@ def writer(master_fd: int, rate: float, count: int, out: str):
 
 
 def start_writer(master_fd: int, rate: float, count: int, out: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, '-m', 'bench.chain', '--writer', str(master_fd), '--rate', str(rate),
-                             '--count', str(count), '--out', str(out)], pass_fds=[master_fd], cwd=REPO)
+    writer = subprocess.Popen([sys.executable, '-m', 'bench.chain', '--writer', str(master_fd), '--rate', str(rate),
+                               '--count', str(count), '--out', str(out)], pass_fds=[master_fd], cwd=REPO,
+                              stdout=subprocess.PIPE, text=True)
+    writer.stdout.readline()            # the first line is 20 ms away
+    return writer
 
 
 # -- the deployments --------------------------------------------------------------------------
@@ -223,6 +249,9 @@ class Chain:
         qos = contract_qos()
         qos.depth = 1000
         self.twist_sub = self.node.create_subscription(TwistStamped, 'twist_cmd', self.on_twist, qos)
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.reports: list[tuple[int, int, str, dict]] = []    # (receipt ns, stamp ns, task, values)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, 10)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.spinner = threading.Thread(target=self._spin, daemon=True)
@@ -237,6 +266,25 @@ class Chain:
     def on_twist(self, msg):
         now = time.time_ns()
         self.arrivals.append((now, stamp_to_ns(msg.header.stamp)))
+
+    def on_diagnostics(self, array):
+        stamp = stamp_to_ns(array.header.stamp)
+        for status in array.status:
+            task = status.name.rsplit(': ', 1)[-1]
+            self.reports.append((time.time_ns(), stamp, task, {kv.key: kv.value for kv in status.values}))
+
+    def reports_before(self, end_ns: int) -> dict[str, dict]:
+        """Each node's last report received before `end_ns` (CLOCK_REALTIME). The controller reports
+        every change of state at once, so its stops and resumes up to `end` are all in it;
+        the skipped counts are as of its last periodic report (1 s)."""
+        return {task: values for t, _, task, values in list(self.reports) if t < end_ns}
+
+    def running_again(self, after_ns: int) -> int | None:
+        """The controller's clock when it reported running first after `after_ns` (it reports
+        every change of state at once)."""
+        stamps = [stamp for _, stamp, task, values in list(self.reports)
+                  if task == 'compliance' and stamp > after_ns and values.get('state') == 'running']
+        return min(stamps, default=None)
 
     def wait_ready(self, timeout: float = 30.0):
         """Discovery done: the controller's services are up and its twist_cmd is matched here
@@ -311,11 +359,14 @@ class Chain:
         return codes
 
 
-def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = None) -> dict:
+def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = None,
+            condition: str = 'quiet', stall: float = 0.3) -> dict:
     """One writer streams warm-up and measured lines without a gap (a gap of more than the
-    controller's max_input_age would latch it); the controller is enabled during the warm-up."""
+    controller's max_input_age would stop it); the controller is enabled during the warm-up."""
     from phri_live.emulators import PtyPort
     count, warm = int(rate * seconds), int(rate * WARMUP_S)
+    busy = subprocess.Popen(BUSY) if condition in ('load', 'stall') else None
+    stalled = (0, 0)
     with tempfile.TemporaryDirectory() as tmp:
         port = PtyPort(Path(tmp) / 'ttyChain')
         os.set_blocking(port.master, True)
@@ -324,8 +375,12 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
             chain.wait_ready()
             out = Path(tmp) / 'sent.npy'
             lines = start_writer(port.master, rate, warm + count, out)
+            started = time.monotonic()
             enabled_ns = chain.arm(timeout=WARMUP_S)
             cpu0, wall0, view0 = chain.cpu(), time.monotonic(), chain.view_cpu()
+            if condition == 'stall':
+                time.sleep(max(0.0, started + WARMUP_S + seconds / 2 - time.monotonic()))
+                stalled = stall_process(chain.procs[1 if deployment != 'one' else 0], stall)
             if lines.wait() != 0:
                 raise RuntimeError('the writer failed')
             wall1, sent_all = time.monotonic(), np.load(out)
@@ -338,6 +393,9 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
             time.sleep(0.2)
             cpu1, view1 = chain.cpu(), chain.view_cpu()
             arrivals = np.array(sorted(chain.arrivals, key=lambda a: a[1]), dtype=np.int64).reshape(-1, 2)
+            # before the stop the stream's end brings: max_input_age (0.1 s) after the last line
+            reports = chain.reports_before(int(sent_all[-1]) + 90_000_000)
+            resumed_ns = chain.running_again(stalled[0]) if condition == 'stall' else None
         finally:
             if lines is not None and lines.poll() is None:     # a failed run: the writer would block
                 lines.kill()
@@ -345,10 +403,17 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
             codes = chain.close()
             watched = getattr(chain, 'watched', 0)
             port.close()
+            if busy is not None:
+                busy.kill()
+                busy.wait()
     sent = sent_all[warm:]
-    wire = wire_ns([len(line) for line in lines_for(warm + count)[warm:]], BAUD)
+    wire = wire_ns([len(line) for line in lines_for(warm + count, rate)[warm:]], BAUD)
     # the one explicit stop of a stale input is stamped when sent, well after the last sample
     arrivals = arrivals[arrivals[:, 1] <= sent[-1] + 20_000_000]
+    resume_ms = math.nan if resumed_ns is None else (resumed_ns - stalled[1]) / 1e6
+    if condition == 'stall':
+        # the controller's stop ramp, stamped by its clock within the stall: no line's twist
+        arrivals = arrivals[(arrivals[:, 1] <= stalled[0]) | (arrivals[:, 1] >= stalled[1])]
     index = match_lines(sent, wire, arrivals[:, 1])
     ok = index >= 0
     gave = np.zeros(count, bool)
@@ -360,7 +425,26 @@ def one_run(deployment: str, rate: float, seconds: float, traced: Path | None = 
                 cpu_s=float(cpu.sum()), cpu_by_process=cpu.tolist(), wall_s=wall1 - wall0,
                 cpu_lines=rate * (wall1 - wall0), view_cpu_s=view1 - view0, watched=watched,
                 exit_codes=codes, sent=sent, stamps=arrivals[ok, 1], arrival_ns=arrivals[ok, 0],
-                line_index=index[ok])
+                line_index=index[ok], condition=condition, stall=stall, resume_ms=resume_ms,
+                **diagnosed(reports))
+
+
+def stall_process(proc: subprocess.Popen, seconds: float) -> tuple[int, int]:
+    """SIGSTOP `proc` for `seconds`, then SIGCONT; CLOCK_REALTIME of the two."""
+    proc.send_signal(signal.SIGSTOP)
+    stopped = time.time_ns()
+    time.sleep(seconds)
+    proc.send_signal(signal.SIGCONT)
+    return stopped, time.time_ns()
+
+
+def diagnosed(reports: dict) -> dict:
+    """The controller's stops and resumes, what the estimator and the controller skipped."""
+    ctl, est = reports.get('compliance', {}), reports.get('estimation', {})
+    total = lambda values, prefix: sum(int(v) for k, v in values.items() if k.startswith(prefix))  # noqa: E731
+    stops = {k[len('stops_'):]: int(v) for k, v in ctl.items() if k.startswith('stops_') and int(v)}
+    return dict(stops=stops, resumed=total(ctl, 'resumed_'), state=ctl.get('state', '?'),
+                skipped=(int(est.get('samples_skipped_behind', 0)), int(ctl.get('wrenches_skipped_behind', 0))))
 
 
 # -- per-stage breakdown ----------------------------------------------------------------------
@@ -390,19 +474,39 @@ def stage_table(run: dict, trace_dir: Path) -> list[str]:
     return ['| stage | p50 µs | p99 µs | max µs | mean µs |', '|---|---|---|---|---|', *rows]
 
 
+def run_or_failure(deployment: str, rate: float, seconds: float, **kwargs) -> dict:
+    """one_run, or what stopped it (on a loaded machine the controller may refuse to arm:
+    its input arrives stale): a row that says so instead of the end of the benchmark."""
+    try:
+        return one_run(deployment, rate, seconds, **kwargs)
+    except RuntimeError as exc:
+        return dict(deployment=deployment, rate=rate, condition=kwargs.get('condition', 'quiet'),
+                    stall=kwargs.get('stall', 0.0), failed=str(exc))
+
+
 def traced_run(deployment: str, rate: float, seconds: float) -> tuple[dict, list[str]]:
     with tempfile.TemporaryDirectory() as tmp:
-        run = one_run(deployment, rate, seconds, Path(tmp))
-        return run, stage_table(run, Path(tmp))
+        run = run_or_failure(deployment, rate, seconds, traced=Path(tmp))
+        return run, ['(the run failed)'] if 'failed' in run else stage_table(run, Path(tmp))
 
 
 # -- report -----------------------------------------------------------------------------------
 
-HEADER = ['| deployment | rate (achieved) | p50 ms | p99 ms | max ms | lines that gave a twist | '
-          'CPU per line | CPU, share of one core | exit codes |', '|---|---|---|---|---|---|---|---|---|']
+HEADER = ['| deployment | condition | rate (achieved) | p50 ms | p99 ms | max ms | lines that gave a twist | '
+          'CPU per line | CPU, share of one core | stops (resumed) | skipped: estimator / controller | '
+          'following again after the stall | exit codes |',
+          '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+
+
+def condition_label(run: dict) -> str:
+    return {'quiet': 'quiet', 'load': 'one core busy',
+            'stall': f'one core busy, estimator stopped {run["stall"]:g} s'}[run['condition']]
 
 
 def summary_row(run: dict) -> str:
+    if 'failed' in run:
+        return (f'| {LABELS[run["deployment"]]} | {condition_label(run)} | {run["rate"]:g} Hz | '
+                f'failed: {run["failed"]} |' + ' |' * 9)
     lat = run['latency_ms']
     if not len(lat):      # no twist came (e.g. the controller stopped on a stale wrench)
         lat = np.array([np.nan])
@@ -411,10 +515,19 @@ def summary_row(run: dict) -> str:
     split = ''
     if len(run['cpu_by_process']) > 1:
         split = ' (' + ' + '.join(f'{c / run["cpu_lines"] * 1e6:.0f}' for c in run['cpu_by_process']) + ')'
-    return (f'| {LABELS[run["deployment"]]} | {run["rate"]:g} Hz ({run["achieved_rate"]:.0f}) | '
+    if run['deployment'] == 'bare':
+        stops = skipped = '—'
+    else:
+        causes = ', '.join(f'{n} {cause}' for cause, n in run['stops'].items())
+        stops = f'{sum(run["stops"].values())} ({run["resumed"]}){": " + causes if causes else ""}; {run["state"]}'
+        skipped = ' / '.join(map(str, run['skipped']))
+    resume = '—' if run['condition'] != 'stall' else f'{run["resume_ms"]:.0f} ms'
+    return (f'| {LABELS[run["deployment"]]} | {condition_label(run)} | {run["rate"]:g} Hz '
+            f'({run["achieved_rate"]:.0f}) | '
             f'{np.percentile(lat, 50):.2f} | {np.percentile(lat, 99):.2f} | {lat.max():.2f} | '
             f'{run["lines_with_twist"]}/{run["lines"]} ({share:.2f} %) | {per_line:.0f} µs{split} | '
-            f'{100 * run["cpu_s"] / run["wall_s"]:.0f} % | {",".join(map(str, run["exit_codes"]))} |')
+            f'{100 * run["cpu_s"] / run["wall_s"]:.0f} % | {stops} | {skipped} | {resume} | '
+            f'{",".join(map(str, run["exit_codes"]))} |')
 
 
 VIEW_HEADER = [HEADER[0] + ' gripper_view CPU, share of one core | messages the client got |',
@@ -469,6 +582,9 @@ def main(argv=None) -> int:
     parser.add_argument('--seconds', type=float, default=10.0)
     parser.add_argument('--rates', default='100,500')
     parser.add_argument('--deployments', default='three,one')
+    parser.add_argument('--conditions', default='quiet,load,stall',
+                        help='quiet; load: one core held by a busy process; stall: load and the estimator stopped')
+    parser.add_argument('--stall', type=float, default=0.3, help='seconds the estimator is stopped (SIGSTOP)')
     parser.add_argument('--no-stages', action='store_true', help='skip the per-stage breakdown runs')
     parser.add_argument('--no-baseline', action='store_true',
                         help='skip the SingleThreadedExecutor runs (the nodes before, and the bare floor)')
@@ -497,21 +613,29 @@ def main(argv=None) -> int:
     if args.view:
         WARMUP_S = args.warmup
         return view_comparison(args, rates, deployments)
-    runs = [one_run(d, r, args.seconds) for d in deployments for r in rates]
+    conditions = args.conditions.split(',')
+    runs = [run_or_failure(d, r, args.seconds, condition=c, stall=args.stall)
+            for c in conditions for d in deployments for r in rates]
     for run in runs:
         print(summary_row(run), flush=True)
-    baseline = [] if args.no_baseline else [one_run(d, r, args.seconds) for d in ('baseline', 'bare') for r in rates]
+    baseline = [] if args.no_baseline else [run_or_failure(d, r, args.seconds)
+                                            for d in ('baseline', 'bare') for r in rates]
     stages = [] if args.no_stages else [traced_run(d, r, args.seconds) for d in deployments for r in rates]
     command = f'.venv/bin/python -m bench.chain --seconds {args.seconds:g} --rates {args.rates} ' \
-              f'--deployments {args.deployments}' + (' --no-stages' if args.no_stages else '') + \
-              (' --no-baseline' if args.no_baseline else '')
+              f'--deployments {args.deployments} --conditions {args.conditions} --stall {args.stall:g}' + \
+              (' --no-stages' if args.no_stages else '') + (' --no-baseline' if args.no_baseline else '')
     text = [
         'taislab_v8 lines (the recording interT1) written on a pseudo-terminal by a writer process at '
         'the rate; gripper_driver (serial) -> force_estimator (analytical) -> compliance_controller '
         '(enabled); a plain rclpy subscriber in the benchmark process stamps each twist_cmd on arrival. '
         f'{args.seconds:g} s per run after two warm-up seconds. Latency = arrival - the write of the line the '
         'twist comes from. CPU per line: node processes only (three processes: driver + estimator + '
-        'controller).', '',
+        'controller). Conditions: quiet; one core busy (a `while True: pass` process); the same with the '
+        f'estimator (in one process: the pipeline) stopped by SIGSTOP for {args.stall:g} s in the middle of the '
+        'measured lines, then SIGCONT. Stops (resumed): the controller\'s stops by cause over the whole stream, '
+        'how many of them resumed within resume_window, and its state at the end. Skipped: the samples the '
+        'estimator and the wrenches the controller passed over for a newer one (whole stream, warm-up '
+        'included). Following again: SIGCONT -> the controller reports running again (by its clock).', '',
         *HEADER, *map(summary_row, runs + baseline), '',
     ]
     if stages:

@@ -27,6 +27,7 @@ from msg_conventions.ros import (
     declare_parameters,
     run_node,
     sample_queue_qos,
+    subscribe_newest,
 )
 from msg_conventions.wire import VectorsWriter, WireError, decode_vectors
 
@@ -38,6 +39,9 @@ from .safety import (
     LATCHED,
     PAUSED,
     PAUSES,
+    RESUMABLE,
+    RESUME_WINDOW_OVER,
+    RESUMED,
     RUNNING,
     SERVO_CODES,
     STOPPING,
@@ -49,6 +53,7 @@ from .safety import (
 from .stability import description_grasp
 
 TICK_PERIOD = 0.005   # [s] staleness, clock and publishers checked, stop ramps published, this often
+CLOCK_READ_TIME = 0.001   # [s] the ROS clock and the monotonic one, read together, within this
 
 
 def twist_vector(msg: TwistStamped) -> np.ndarray:
@@ -79,8 +84,9 @@ class ComplianceControllerNode(Node):
         # twist_cmd and interaction_wrench as bytes (msg_conventions.wire)
         self.twist_wire = VectorsWriter(self.frame_id, 6)
         self.publisher = self.create_publisher(TwistStamped, names.TWIST_CMD, contract_qos())
-        self.subscription = self.create_subscription(
-            WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, sample_queue_qos(), raw=True)
+        # Behind, the controller follows the newest wrench and skips (counts) the older ones.
+        self.newest = subscribe_newest(self, WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, raw=True)
+        self.subscription = self.newest.subscription
         # Hand guiding: the enabling device, the protective stop, Servo's status, the arm's pose
         device = self.create_subscription(Bool, names.ENABLING_DEVICE, self.on_device, contract_qos())
         stop = self.create_subscription(Bool, names.PROTECTIVE_STOP, self.on_protective_stop, contract_qos())
@@ -159,9 +165,9 @@ class ComplianceControllerNode(Node):
             # judged as a wrench with no finite component: rejected, and a stop if running
             self.health.log_first('undecodable_wrench', f'an interaction_wrench that cannot be read: {exc}')
             stamp_ns, frame_id, values = 0, self.supervisor.wrench_frame, (math.nan,) * 6
-        ros_ns = self.get_clock().now().nanoseconds
+        ros_ns, mono = self.clocks()
         command = self.supervisor.on_wrench(
-            values[:3], values[3:], frame_id, stamp_ns, publisher_id(info), ros_ns, time.monotonic())
+            values[:3], values[3:], frame_id, stamp_ns, publisher_id(info), ros_ns, mono)
         self.emit(command, ros_ns)
 
     def on_device(self, msg, info=None):
@@ -184,13 +190,25 @@ class ComplianceControllerNode(Node):
     def on_tick(self):
         self.publishers_seen = tuple(self.count_publishers(topic) for topic in self.watched_topics)
         self.supervisor.set_graph(*self.publishers_seen)
-        ros_ns = self.get_clock().now().nanoseconds
-        self.emit(self.supervisor.on_tick(ros_ns, time.monotonic()), ros_ns)
+        ros_ns, mono = self.clocks()
+        self.emit(self.supervisor.on_tick(ros_ns, mono), ros_ns)
+
+    def clocks(self) -> tuple[int, float]:
+        """The ROS clock [ns] and the monotonic one [s], read together: the supervisor takes a
+        step of one against the other for a clock jump, so a preemption between the two
+        reads (tens of ms on a loaded machine) must not come between them. Read again if
+        one did (more than 1 ms between two monotonic reads around the ROS clock's)."""
+        for _ in range(3):
+            before = time.monotonic()
+            ros_ns = self.get_clock().now().nanoseconds
+            after = time.monotonic()
+            if after - before < CLOCK_READ_TIME:
+                break
+        return ros_ns, after
 
     def on_enable(self, request, response):
-        ros_ns = self.get_clock().now().nanoseconds
-        response.success, response.message, command = self.supervisor.set_enabled(
-            bool(request.data), time.monotonic())
+        ros_ns, mono = self.clocks()
+        response.success, response.message, command = self.supervisor.set_enabled(bool(request.data), mono)
         if response.success:
             self.get_logger().info(f'~/enable {request.data}: {response.message}')
         else:
@@ -208,13 +226,18 @@ class ComplianceControllerNode(Node):
             self.published += 1
         sv = self.supervisor
         for cause, detail in sv.events:
-            self.health.log_first(cause, f'{cause}: {detail}')
+            if cause in (RESUMED, RESUME_WINDOW_OVER):      # as often as the stops they end
+                self.get_logger().warning(f'{cause}: {detail}')
+            else:
+                self.health.log_first(cause, f'{cause}: {detail}')
         sv.events.clear()
         if sv.state != self._state:
             was_running, self._state = self._state == RUNNING, sv.state
             if was_running and sv.stop_reason in FAULTS:
                 how = 'zero at once' if sv.stop_reason in IMMEDIATE else 'ramping to zero'
-                self.get_logger().error(f'stop ({sv.stop_reason}): {how}; latched until ~/enable true')
+                after = (f'resumes on fresh input within {sv.limits.resume_window} s, else latched'
+                         if sv.resume_until is not None else 'latched until ~/enable true')
+                self.get_logger().error(f'stop ({sv.stop_reason}): {how}; {after}')
             elif was_running and sv.stop_reason in PAUSES:
                 self.get_logger().warning(f'pause ({sv.stop_reason}): ramping to zero; follows again '
                                           'when the enabling device is held')
@@ -232,7 +255,10 @@ class ComplianceControllerNode(Node):
         elif sv.state == STOPPING:
             level, message = names.WARN, f'stopping ({sv.stop_reason})'
         elif sv.state == PAUSED:
-            level, message = names.WARN, f'paused ({sv.stop_reason}): hold the enabling device'
+            level, message = names.WARN, (
+                f'paused ({sv.stop_reason}): resumes on fresh input for {max(sv.resume_until - now, 0.0):.2f} s '
+                'more, then latches' if sv.resume_until is not None else
+                f'paused ({sv.stop_reason}): hold the enabling device')
         elif sv.state == RUNNING and sv.speed_cap is not None:
             level, message = names.WARN, f'running, not faster: Servo {SERVO_CODES[sv.servo_code]}'
         elif sv.state == RUNNING:
@@ -245,6 +271,7 @@ class ComplianceControllerNode(Node):
         law = sv.law
         values = {
             'state': sv.state, 'stop_reason': sv.stop_reason, 'wrenches_received': self.received,
+            'wrenches_skipped_behind': self.newest.skipped,
             'twists_published': self.published, 'input_rate_hz': f'{rate:.1f}',
             'seconds_since_last_accepted_wrench': 'never' if age is None else f'{age:.3f}',
             'wrench_publishers': self.publishers_seen[0], 'twist_publishers': self.publishers_seen[1],
@@ -262,6 +289,7 @@ class ComplianceControllerNode(Node):
         values.update({f'rejected_{cause}': sv.rejected[cause] for cause in INPUT_REJECTIONS})
         values.update({f'rejected_{cause}': sv.rejected[cause] for cause in FAULTS})
         values.update({f'stops_{cause}': sv.faults[cause] for cause in FAULTS})
+        values.update({f'resumed_{cause}': sv.resumed[cause] for cause in RESUMABLE})
         return level, message, self.get_parameter('gripper').value, values
 
 

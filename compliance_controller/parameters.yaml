@@ -251,6 +251,17 @@ compliance_controller:
     loosens: higher
     validation:
       bounds<>: [0.02, 0.5]
+  resume_window:
+    type: double
+    default_value: 0.5
+    description: >-
+      after a stop for stale input, fresh input within this resumes following (the enabling
+      device held); later it latches (0: latch at once)
+    unit: s
+    read_only: false
+    loosens: higher
+    validation:
+      bounds<>: [0.0, 1.0]
   force_limit:
     type: double
     default_value: 60.0

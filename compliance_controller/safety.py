@@ -2,12 +2,15 @@
 
 A person's forearm is in the gripper and the arm moves where the wrench says, so nothing
 reaches the law unless it is this controller's input, fresh, finite and within the limits,
-and any fault stops the arm and stays stopped until a person re-arms it.
+and any fault stops the arm and stays stopped until a person re-arms it; only a short
+dropout of the input (stale, never wrong) may resume by itself (below).
 
 States:
 
     disabled --enable (input clean, inside the deadbands)--> running
     running  --fault--> stopping --ramp done--> latched     (a NaN or a limit: latched at once)
+    running  --stale input--> stopping --ramp done--> paused --resume_window over--> latched
+    stopping, paused (stale input) --fresh input within resume_window--> running
     running  --disable--> stopping --ramp done--> disabled
     latched  --enable (input clean, inside the deadbands)--> running
     latched  --disable--> disabled
@@ -20,6 +23,12 @@ States:
   the speed ranges allow. A non-finite wrench or a force or torque beyond its limit skips the
   ramp: a zero twist at once.
 - latched: silent, until ~/enable true (accepted only as from disabled) or false.
+- paused after stale input (`RESUMABLE`: no accepted wrench for max_input_age, or a wrench
+  stamped older than it): silent. Fresh input within resume_window of the stop, with the
+  enabling device held (or not required), and the law follows again from the velocity it
+  is at (the ramp's, or rest), under its acceleration limits: no ~/enable, no jump. Later,
+  it latches. Any other fault meanwhile latches at once; a stale wrench meanwhile is
+  rejected and counted, not a fault (the dropout is still ending).
 
 Every wrench is judged, in every state, in this order: finite (all six components), frame,
 publisher (one source only), stamp (by the ROS clock: not older than max_input_age, not
@@ -105,6 +114,11 @@ FAULTS = REJECTIONS + (INPUT_TIMEOUT, CLOCK_JUMP, WRENCH_PUBLISHERS, TWIST_PUBLI
 # Stops without the ramp: the data is garbage, the person is being hurt, someone pressed
 # the stop, or the arm has halted already.
 IMMEDIATE = (NON_FINITE, FORCE_LIMIT, TORQUE_LIMIT, PROTECTIVE_STOP, SERVO_HALT)
+# Stops that are only about time (input late, none of it wrong): fresh input within
+# resume_window resumes; every other fault latches.
+RESUMABLE = (INPUT_TIMEOUT, STAMP_TOO_OLD)
+RESUMED = 'resumed'                    # events (logged each time, as the stops are)
+RESUME_WINDOW_OVER = 'resume_window_over'
 
 # MoveIt Servo's StatusCode.
 SERVO_CODES = {-1: 'invalid', 0: 'no warning', 1: 'decelerate for approaching singularity',
@@ -148,6 +162,7 @@ class SafetyLimits:
     max_input_age: float = spec_default('max_input_age')
     force_limit: float = spec_default('force_limit')
     torque_limit: float = spec_default('torque_limit')
+    resume_window: float = spec_default('resume_window')
 
     def __post_init__(self):
         check_fields(self)
@@ -194,6 +209,13 @@ class Ramp:
 
     def done(self, mono: float) -> bool:
         return mono - self.start >= self.duration
+
+    def travel_time(self, mono: float) -> float:
+        """The time at the starting velocity that covers what the ramp travelled by `mono`."""
+        if self.duration <= 0.0:
+            return 0.0
+        t = min(max(mono - self.start, 0.0), self.duration)
+        return t - t * t / (2.0 * self.duration)
 
 
 def ramp_duration(velocity: np.ndarray) -> float:
@@ -326,6 +348,9 @@ class Supervisor:
         self.graph_faults: dict[str, str] = {}
         self._law_receipt: float | None = None   # previous receipt fed to the law
         self._clock: tuple[int, float] | None = None
+        self.resume_until: float | None = None   # monotonic: a stale-input stop may resume until
+        self.stale_since = 0.0           # monotonic: that stop's start (fresh input is later)
+        self.resumed = Counter()         # resumes after a stop for stale input, by its cause
 
     @property
     def enabled(self) -> bool:
@@ -341,6 +366,9 @@ class Supervisor:
             self.faults_seen(CLOCK_JUMP, jump)
             if self.state == RUNNING:
                 stop = self._stop(CLOCK_JUMP, mono)
+            else:
+                self._fault_while_paused(CLOCK_JUMP)
+        self._expire_resume(mono)
         cause, detail = self._judge(force, torque, frame_id, int(stamp_ns), publisher, ros_ns, mono)
         if cause is not None:
             self.rejected[cause] += 1
@@ -349,12 +377,15 @@ class Supervisor:
             self.events.append((cause, detail))
             if self.state == RUNNING or (self.state == STOPPING and cause in IMMEDIATE):
                 return self._stop(cause, mono)
+            if cause in RESUMABLE and self.resume_until is not None:
+                return stop                  # the dropout is still ending
             return self._fault_while_paused(cause) or stop
         self.consecutive_accepted += 1
+        silence = None if self.last_receipt is None else mono - self.last_receipt
         self.last_stamp, self.last_receipt = int(stamp_ns), mono
         self.latest = np.concatenate([force, torque])
-        if self.state == PAUSED and self.device_held(mono):
-            self._resume(mono)               # held while the input was away: follows now
+        if self.state in (STOPPING, PAUSED) and self._may_resume(mono):
+            self._resume(mono, silence)      # fresh input again, or held while the input was away
         if self.state != RUNNING:
             return stop
         dt = 0.0 if self._law_receipt is None else min(mono - self._law_receipt, self.limits.max_input_age)
@@ -408,6 +439,10 @@ class Supervisor:
             self.faults_seen(CLOCK_JUMP, jump)
             if self.state == RUNNING:
                 return self._stop(CLOCK_JUMP, mono)
+            self._fault_while_paused(CLOCK_JUMP)
+        self._expire_resume(mono)
+        if self.state == STOPPING and self.graph_faults:
+            self._fault_while_paused(next(iter(self.graph_faults)))
         if self.state == RUNNING:
             if self.graph_faults:
                 cause = next(iter(self.graph_faults))
@@ -477,6 +512,9 @@ class Supervisor:
                 return True, 'already enabled', None
             if self.state == STOPPING:
                 return False, f'refused: still stopping ({self.stop_reason})', None
+            if self.state == PAUSED and self.resume_until is not None:
+                return False, (f'refused: paused ({self.stop_reason}): follows again on fresh input within '
+                               'resume_window, else latches'), None
             if self.state == PAUSED:
                 return True, 'already enabled (paused: hold the enabling device)', None
             refusal = self.enable_refusal(mono)
@@ -489,6 +527,7 @@ class Supervisor:
             return True, 'already disabled', None
         if self.state == RUNNING:
             return True, 'disabling: stopping', self._stop(DISABLE, mono, end_state=DISABLED)
+        self.resume_until = None
         if self.state == STOPPING:
             self.ramp.end_state = DISABLED
             return True, 'disabling: stopping', None
@@ -532,6 +571,7 @@ class Supervisor:
         self.ringing.reset()
         self._law_receipt = None
         self.ramp = None
+        self.resume_until = None
         self.speed_cap = None if self.servo_code not in SERVO_DECELERATES else np.zeros(2)
         self.arm.start(mono, self.arm.age(mono) <= self.limits.max_input_age)
         self.state = RUNNING
@@ -544,8 +584,15 @@ class Supervisor:
             self.pauses[reason] += 1
         self.stop_reason = reason
         velocity = self.law.velocity.copy()
+        if self._law_receipt is not None:       # the arm held the last command until now
+            self.law.travel(velocity, max(mono - self._law_receipt, 0.0))
+            self._law_receipt = mono
         if self.ramp is not None and self.ramp.end_state == DISABLED:
             end_state = DISABLED           # a fault while disabling: still disabled after
+        self.resume_until = None
+        if reason in RESUMABLE and end_state == LATCHED and self.limits.resume_window > 0.0:
+            end_state, self.resume_until = PAUSED, mono + self.limits.resume_window
+            self.stale_since = mono
         if reason in IMMEDIATE or not np.any(velocity):
             self.law.velocity[:] = 0.0
             self.ramp = None
@@ -559,6 +606,7 @@ class Supervisor:
         ramp = self.ramp
         if ramp.done(mono):
             self.ramp = None
+            self.law.travel(ramp.velocity, ramp.travel_time(mono))
             self.law.velocity[:] = 0.0
             self._end(ramp.end_state, mono)
             return Command(np.zeros(6), None, self.stop_reason)
@@ -687,6 +735,7 @@ class Supervisor:
 
     def _fault_while_paused(self, cause: str) -> None:
         """A fault while paused (or ramping to the pause) latches: the arm stays still."""
+        self.resume_until = None
         if self.state == PAUSED:
             self.faults[cause] += 1
             self.stop_reason, self.state = cause, LATCHED
@@ -696,19 +745,52 @@ class Supervisor:
             self.stop_reason, self.ramp.end_state = cause, LATCHED
         return None
 
-    def _resume(self, mono: float) -> Command | None:
-        """The device is held again: follow from the velocity the arm has now, once the
-        input is fresh (until then it stays paused)."""
+    def _may_resume(self, mono: float) -> bool:
+        """On an accepted wrench, stopping or paused: whether it follows again now."""
+        if self.resume_until is not None:        # stopped for stale input: fresh input is back
+            return (mono <= self.resume_until and self.last_receipt > self.stale_since and not self.graph_faults
+                    and self._device_ok(mono))
+        return self.state == PAUSED and self.device_held(mono)   # held while the input was away
+
+    def _device_ok(self, mono: float) -> bool:
+        return not self.guiding.require_enabling_device or self.device_held(mono)
+
+    def _resume(self, mono: float, silence: float | None = None) -> Command | None:
+        """Follow from the velocity the arm has now (the ramp's, or rest: the law's
+        acceleration limits take it from there), once the input is fresh and, after a stop
+        for stale input, within resume_window (until then it stays paused). The travel
+        bound counts the stop's motion."""
         if self.last_receipt is None or mono - self.last_receipt > self.limits.max_input_age:
             return None
+        if self.resume_until is not None and not self._may_resume(mono):
+            return None
         if self.state == STOPPING and self.ramp.end_state == PAUSED:
+            self.law.travel(self.ramp.velocity, self.ramp.travel_time(mono))
             self.law.velocity[:] = self.ramp.at(mono)
         elif self.state != PAUSED:
             return None
-        self.ramp, self.state = None, RUNNING
+        if self.resume_until is not None:
+            self.resumed[self.stop_reason] += 1
+            self.events.append((RESUMED, f'fresh input after {silence or 0.0:.3f} s without: following again '
+                                f'(the {self.stop_reason} stop, {self.limits.resume_window} s window)'))
+        else:
+            self.events.append(('device_held', 'the enabling device is held: following again'))
+        self.ramp, self.state, self.resume_until = None, RUNNING, None
         self._law_receipt = None
-        self.events.append(('device_held', 'the enabling device is held: following again'))
         return None
+
+    def _expire_resume(self, mono: float):
+        """No fresh input within resume_window of a stop for stale input: it latches."""
+        if self.resume_until is None or mono <= self.resume_until:
+            return
+        self.resume_until = None
+        self.events.append((RESUME_WINDOW_OVER, f'no fresh input within resume_window '
+                            f'{self.limits.resume_window} s of the {self.stop_reason} stop: latched'))
+        if self.state == PAUSED:
+            self.state = LATCHED
+            self.arm.stop()
+        elif self.state == STOPPING:
+            self.ramp.end_state = LATCHED
 
     def _speeds(self) -> np.ndarray:
         v = self.law.velocity

@@ -34,6 +34,7 @@ compliance_controller:
     max_travel_angle: 1.0471975511965976
     require_arm_feedback: false
     require_enabling_device: true
+    resume_window: 0.5
     torque_limit: 2.4
     torque_z.deadband: 0.1
     torque_z.enabled: true

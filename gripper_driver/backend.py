@@ -42,6 +42,7 @@ class Sample:
     device_time: float | None = None
     true_wrench: np.ndarray | None = None
     true_limb_pose: np.ndarray | None = None
+    newer: int = 0      # samples read together with this one and after it: the reader is behind
 
 
 _DEFAULTS = load_spec('gripper_driver').defaults()
