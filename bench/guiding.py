@@ -19,7 +19,7 @@
    more) drawn over the envelope. Per controller: the person's effort (RMS and peak force
    or torque), path error (the arm against the person's own path), settling time,
    overshoot, velocity reversals, ringing alarms and stops.
-3. arm_sim: the physics arm (arm_sim/, issue 26) once it exists; `arm_sim_rows` is the hook.
+3. The same tasks on the physics arm: arm_sim's MuJoCo Panda behind its Servo-like interface.
 """
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ import numpy as np
 
 from compliance_controller import stability as st
 from compliance_controller.law import DEFAULT_GRASP, ComplianceLaw, ComplianceParams
-from compliance_controller.safety import ENABLE_MIN_ACCEPTED, SafetyLimits, Supervisor
+from compliance_controller.safety import ENABLE_MIN_ACCEPTED, HandGuiding, SafetyLimits, Supervisor
 from phri_tools.arm_motion import arm_motion
 from phri_tools.bagio import header_stamp_ns, read_topics
 from test.support.closed_loop import EPOCH_NS, ArmPersonLoop, PersonAxis, run_supervised
@@ -154,7 +154,7 @@ def replay_live(wrenches: np.ndarray, log_path, constant: bool) -> tuple[np.ndar
 
 def replay_core(wrenches: np.ndarray, params: ComplianceParams) -> tuple[np.ndarray, Supervisor]:
     """The same stream through the supervisor in simulated time, 100 Hz."""
-    supervisor = Supervisor(ComplianceLaw(params))
+    supervisor = Supervisor(ComplianceLaw(params), guiding=HandGuiding(require_enabling_device=False))
     mono = 0.0
     for _ in range(ENABLE_MIN_ACCEPTED):
         mono += PERIOD
@@ -290,17 +290,17 @@ class TaskResult:
     stopped: str
 
 
-def run_task(params: ComplianceParams, task: str, draw: Draw, seed: int) -> TaskResult:
+def run_task(params: ComplianceParams, task: str, draw: Draw, seed: int, arm: str = 'kinematic') -> TaskResult:
     axis, distance, move_time, let_go, duration = TASKS[task]
     grasp = [draw.grasp_factor * g for g in DEFAULT_GRASP]
     k_r, b_r = draw.stiffness * st.LEVER ** 2, draw.damping * st.LEVER ** 2
     lateral = PersonAxis(draw.stiffness, draw.damping, 0.0, grasp[0])
     twist = PersonAxis(k_r, b_r, 0.0, grasp[1])
-    loop = NoisyLoop(lateral, twist, seed)
+    loop = NoisyLoop(lateral, twist, seed) if arm == 'kinematic' else PandaTask(task, draw, seed)
 
     def person(loop, t):
         loop.targets[axis] = minimum_jerk(t - draw.reaction, distance, move_time) if move_time else 0.0
-        if let_go is not None and t >= draw.reaction + let_go:
+        if arm == 'kinematic' and let_go is not None and t >= draw.reaction + let_go:
             loop.lateral = PersonAxis(0.0, 0.0, 0.0, grasp[0])     # nothing holds the forearm
 
     supervisor = Supervisor(ComplianceLaw(params), SafetyLimits())
@@ -357,45 +357,107 @@ def part_two(n_draws: int, seed: int) -> list[str]:
         reference = None
         for label, params in CONTROLLERS.items():
             results = [run_task(params, task, d, seed + i) for i, d in enumerate(drawn)]
-            rms = np.mean([r.effort_rms for r in results])
-            if reference is None:
-                reference = rms
-            overshoot = max(r.overshoot for r in results)
-            shown = f'{overshoot * 1e3:.1f} mm' if TASKS[task][3] is not None else f'{overshoot:.1%}'
-            stops = sum(1 for r in results if r.stopped)
-            lines.append(
-                f'| {label} | {rms:.3g} ({rms / reference:.2f}x) | {max(r.effort_peak for r in results):.3g} | '
-                f'{np.mean([r.path_rms for r in results]) * scale:.3g} | '
-                f'{max(r.path_max for r in results) * scale:.3g} | {max(r.settling for r in results):.2f} | '
-                f'{shown} | {max(r.reversals for r in results)} | '
-                f'{sum(r.lowered for r in results)} / {stops} |')
+            lines.append(result_row(label, results, task, scale, reference))
+            reference = reference or np.mean([r.effort_rms for r in results])
         lines.append('')
     return lines
 
 
-def arm_sim_rows() -> list[str]:
-    """The physics arm (arm_sim/, issue 26): its rows once it is on this branch."""
-    try:
-        import arm_sim  # noqa: F401
-    except ImportError:
-        return ['## 3. The physics arm', '',
-                'Not measured: `arm_sim` (issue 26) is not on this branch yet. The hook is '
-                '`bench.guiding.arm_sim_rows`: run the same tasks with the arm_sim Panda in place of '
-                'the integrating arm.']
-    return ['## 3. The physics arm', '', '`arm_sim` is importable, but its rows are not written yet.']
+def result_row(label: str, results: list[TaskResult], task: str, scale: float, reference) -> str:
+    """One controller's row over the draws; effort against `reference` (None: this row's)."""
+    rms = np.mean([r.effort_rms for r in results])
+    reference = reference or rms
+    overshoot = max(r.overshoot for r in results)
+    shown = f'{overshoot * 1e3:.1f} mm' if TASKS[task][3] is not None else f'{overshoot:.1%}'
+    stops = sum(1 for r in results if r.stopped)
+    return (f'| {label} | {rms:.3g} ({rms / reference:.2f}x) | {max(r.effort_peak for r in results):.3g} | '
+            f'{np.mean([r.path_rms for r in results]) * scale:.3g} | '
+            f'{max(r.path_max for r in results) * scale:.3g} | {max(r.settling for r in results):.2f} | '
+            f'{shown} | {max(r.reversals for r in results)} | {sum(r.lowered for r in results)} / {stops} |')
+
+
+class PandaTask:
+    """The task on the simulated Panda (arm_sim, as test.support.arm_loop.PandaPersonLoop):
+    its person holds the grasp directly, so the person in series with the grasp is one
+    spring-damper there, the series impedance to first order in s (k_s, b (k_g / (k + k_g))^2);
+    their target follows the task's path in 20 ms pieces; the estimator's noise on the wrench."""
+
+    def __init__(self, task: str, draw: Draw, seed: int):
+        from arm_sim import ArmSim, PersonParams, ServoParams
+        from arm_sim.model import READY
+        from arm_sim.person import LET_GO
+        from gripper_model.description import load_description
+        from test.support.arm_loop import PandaPersonLoop
+        axis, distance, move_time, let_go, duration = TASKS[task]
+        grasp = [draw.grasp_factor * g for g in DEFAULT_GRASP]
+        k, b = draw.stiffness, draw.damping
+        k_r, b_r = k * st.LEVER ** 2, b * st.LEVER ** 2
+        person = PersonParams(st.series(k, grasp[0]), b * (grasp[0] / (k + grasp[0])) ** 2,
+                              st.series(k_r, grasp[1]), b_r * (grasp[1] / (k_r + grasp[1])) ** 2)
+        rows = [(0.0, 'hold', 0.0, 0.0, 0.0, False)]
+        for t in np.arange(draw.reaction + 0.02, draw.reaction + move_time + 0.021, 0.02) if move_time else ():
+            offset = float(minimum_jerk(t - draw.reaction, distance, move_time))
+            rows.append((float(t), 'guide', offset if axis == 0 else 0.0, 0.0, offset if axis else 0.0, True))
+        if let_go is not None:
+            rows.append((draw.reaction + let_go, LET_GO, 0.0, 0.0, 0.0, False))
+        mount = load_description('taislab_4f_compliant').mount
+        self.arm = ArmSim(mount.flange_z, mount.palm_z, READY, ServoParams(), person, tuple(rows))
+        self.loop = PandaPersonLoop.__new__(PandaPersonLoop)
+        self.loop.arm, self.loop.start, self.loop.events = self.arm, self.arm.pose(), []
+        self.arm.start_task()
+        self.targets = np.zeros(2)
+        self.rng = np.random.default_rng(seed)
+
+    def step(self, twist, dt):
+        self.loop.step(twist, dt)
+
+    def wrench(self):
+        return self.loop.wrench() + self.rng.normal(0.0, 1.0, 3) * [0.3, 0.0, 0.02]
+
+    def errors(self):
+        return self.targets - self.loop.displacement()
+
+
+def arm_sim_rows(n_draws: int, seed: int) -> list[str]:
+    """The same tasks on the physics arm (arm_sim's MuJoCo Panda behind its Servo-like
+    interface): the authors' constant gain, the new defaults constant and variable."""
+    drawn = draws(n_draws, seed)
+    lines = ['## 3. The same tasks on the physics arm', '',
+             f'arm_sim\'s MuJoCo Panda at its ready pose behind its Servo-like interface (its joint '
+             f'controllers\' lag, its give under the force) in place of the integrating arm; the first '
+             f'{n_draws} draws of part 2; the person holds the grasp, the series impedance to first order '
+             '(part 2 has it exactly). Columns as in part 2.', '']
+    rows = {label: CONTROLLERS[label] for label in ("authors' constant gain", 'new defaults, constant',
+                                                      'new defaults, variable admittance')}
+    for task in TASKS:
+        axis = TASKS[task][0]
+        unit, path_unit = ('N m', 'deg') if axis else ('N', 'mm')
+        scale = math.degrees(1.0) if axis else 1e3
+        lines += [f'### {task} (arm_sim)', '',
+                  f'| controller | effort RMS [{unit}] | effort peak [{unit}] | path error RMS [{path_unit}] | '
+                  f'path error max [{path_unit}] | settling [s] | overshoot | reversals | lowered / stopped |',
+                  '|---|---|---|---|---|---|---|---|---|']
+        reference = None
+        for label, params in rows.items():
+            results = [run_task(params, task, d, seed + i, arm='panda') for i, d in enumerate(drawn)]
+            lines.append(result_row(label, results, task, scale, reference))
+            reference = reference or np.mean([r.effort_rms for r in results])
+        lines.append('')
+    return lines
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--draws', type=int, default=12)
     parser.add_argument('--seed', type=int, default=24)
+    parser.add_argument('--arm-draws', type=int, default=6, help='draws on the physics arm (part 3)')
     parser.add_argument('--no-live', action='store_true', help='skip part 1 (the live node)')
     args = parser.parse_args()
     load = os.getloadavg()
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as logs:
         lines = [] if args.no_live else part_one(Path(logs))
-    lines += [''] + part_two(args.draws, args.seed) + arm_sim_rows()
+    lines += [''] + part_two(args.draws, args.seed) + arm_sim_rows(args.arm_draws, args.seed)
     command = '.venv/bin/python -m bench.guiding' + ''.join(
         f' {a}' for a in sys.argv[1:])
     write_timed_results('guiding', 'Guiding: the arm follows a person, and never rings', command, load,

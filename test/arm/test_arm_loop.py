@@ -20,7 +20,6 @@ PARAMS = ComplianceParams()
 LATERAL = PersonAxis(300.0, 10.0, 0.04)      # the person pulls the grasp 4 cm along its X
 NO_TWIST = PersonAxis(1.0, 0.2, 0.0)
 HOLD = PersonAxis(300.0, 10.0, 0.0)
-TWIST = PersonAxis(3.0, 0.2, 0.3)           # the person turns the grasp 0.3 rad about its Z
 
 
 def supervisor():
@@ -40,7 +39,10 @@ def test_the_arm_follows_the_person_to_within_the_deadband():
 def test_a_joint_at_its_bound_halts_the_arm_while_the_person_still_twists():
     start = np.array(READY)
     start[6] = 2.75               # a twist about the grasp's +Z (the flange's) turns joint 7 up, to 2.8973
-    loop = PandaPersonLoop(HOLD, TWIST, start=start)
+    # A gentle twist: 0.13 N m once the arm stands at the bound, beyond the deadband, and
+    # commands at most 0.26 rad/s (boosted twice): the law's own travel bound (60 degrees)
+    # is not reached in the 4 s while the arm stands.
+    loop = PandaPersonLoop(HOLD, PersonAxis(0.5, 0.05, 0.35), start=start)
     statuses = []
     run = run_supervised(supervisor(), loop, 4.0, delay=0.02,
                          after_step=lambda loop, ros_ns, mono: statuses.append(loop.status))

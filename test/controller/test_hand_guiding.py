@@ -34,8 +34,8 @@ from compliance_controller.safety import (
 )
 from test.controller.test_controller_safety import DT, Bench
 
-PARAMS = ComplianceParams()
-PUSH = 40.0                      # [N]: 0.08 m/s at the default gain
+PARAMS = ComplianceParams(variable_admittance=False)     # the Bench's constant law
+PUSH = 0.08 / PARAMS.gain[0]     # [N]: 0.08 m/s at the default gain
 BASE_ROTATION = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])   # gripper x = base y
 
 
@@ -309,7 +309,7 @@ def test_a_servo_halt_stops_at_once_latches_and_is_named(code):
 @pytest.mark.parametrize('code', [1, 3, 4])
 def test_a_servo_decelerate_keeps_the_command_from_rising_while_it_lasts(code):
     b = Guided()
-    b.running(10.0)
+    b.running(PUSH / 2)
     held = b.sv.law.velocity[0]
     b.sv.on_servo_status(code, b.mono)
     rising = speeds(b.stream(30, PUSH))                          # the person pushes harder
@@ -338,8 +338,10 @@ def test_an_arm_that_follows_is_no_fault_over_a_guidance(arm):
     # whose lag is within the margin the tolerance covers follows without a fault.
     b = Guided(arm)
     b.running(10.0)
-    for fx, tz, seconds in ((55.0, 0.0, 1.0), (-50.0, 0.0, 1.0), (0.0, 1.5, 1.0), (0.0, -1.5, 0.5),
-                            (PUSH, 0.0, 0.5), (0.0, 0.0, 1.0)):
+    # At 0.11 m/s, -0.10 m/s, +-0.3 rad/s (the forces and torques that command them).
+    k, k_r = PARAMS.gain[0], PARAMS.gain[2]
+    for fx, tz, seconds in ((0.11 / k, 0.0, 1.0), (-0.10 / k, 0.0, 1.0), (0.0, 0.3 / k_r, 1.0),
+                            (0.0, -0.3 / k_r, 0.5), (PUSH, 0.0, 0.5), (0.0, 0.0, 1.0)):
         b.guide(seconds, fx, tz)
     assert b.sv.state == RUNNING and b.sv.faults == {}, b.sv.events[-3:]
     assert b.sv.arm.reference is not None

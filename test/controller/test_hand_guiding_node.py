@@ -98,27 +98,28 @@ def test_a_servo_halt_zeroes_at_once_named_and_an_unknown_code_is_counted(probe)
 
 
 def test_a_decelerate_code_keeps_the_command_from_rising(probe):
-    probe.replies(probe.stream(40, fx=10.0))
+    # 2 N and 8 N: 0.02 and 0.08 m/s at the default gain (boosted at most twice), within the travel
+    probe.replies(probe.stream(40, fx=2.0))
     probe.status.publish(Int8(data=1))
-    settled = probe.replies(probe.stream(20, fx=10.0))             # the status has arrived by now
+    settled = probe.replies(probe.stream(20, fx=2.0))             # the status has arrived by now
     held = vector(settled[-1])[0]
     assert held > 0.0
-    stamps = probe.stream(40, fx=40.0)
+    stamps = probe.stream(40, fx=8.0)
     assert max(vector(m)[0] for m in probe.replies(stamps)) <= held + 1e-12    # pushed harder: no faster
     assert probe.latest_report()['servo_status'].startswith('1 decelerate')
     probe.status.publish(Int8(data=0))
-    assert vector(probe.replies(probe.stream(60, fx=40.0))[-1])[0] > held
+    assert vector(probe.replies(probe.stream(60, fx=8.0))[-1])[0] > held
 
 
 def test_a_second_device_publisher_stops_and_is_an_error(probe):
     with TestNode('second_device') as other:
-        probe.replies(probe.stream(40, fx=40.0))
+        probe.replies(probe.stream(40, fx=8.0))
         start = probe.count()
         done = threading.Event()
 
         def estimator():                                         # goes on until the stop is seen
             while not done.is_set():
-                probe.stream(1, fx=40.0)
+                probe.stream(1, fx=8.0)
         streaming = threading.Thread(target=estimator)
         streaming.start()
         try:
