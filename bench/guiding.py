@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -201,7 +202,9 @@ def part_one(log_dir) -> list[str]:
              'the recording had them: replayed open loop, a boosted gain answers a push made for a '
              'constant one, so it runs faster than the arm did); its commands against their arm\'s '
              'recorded velocity on the axis the recording exercises. Ratio: the command\'s '
-             '95th-percentile speed over the arm\'s (>= 0.9 required).', '',
+             '95th-percentile speed over the arm\'s (>= 0.9 required). A stop for stale input '
+             '(`stamp_too_old`, `input_timeout`) is the machine\'s load, not the controller\'s: '
+             'the offline core, on the same stream at exactly 100 Hz, shows what the controller does.', '',
              '| recording | controller | axis | p95 command | p95 arm | ratio | median admittance, command / arm | '
              'twists back | gains lowered / stops (live log) | the other axis, p95 command | '
              'offline core at exactly 100 Hz: ratio, lowered / stops |',
@@ -215,7 +218,8 @@ def part_one(log_dir) -> list[str]:
         got = np.isfinite(live[:, column])
         f = following(live, stamps, wrench, motion, axis, column, threshold)
         lowered = log.count('the loop rings')
-        stops = log.count('stop (')
+        causes = re.findall(r'stop \((\w+)\)', log)
+        stops = f'{len(causes)} ({", ".join(causes)})' if causes else '0'
         offline = following(core, stamps, wrench, motion, axis, column, threshold)
         core_events = f'{sum(1 for c, _ in supervisor.events if c == "ringing")} / {supervisor.faults.total()}'
         lines.append(
