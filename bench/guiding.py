@@ -300,11 +300,11 @@ def run_task(params: ComplianceParams, task: str, draw: Draw, seed: int, arm: st
     k_r, b_r = draw.stiffness * st.LEVER ** 2, draw.damping * st.LEVER ** 2
     lateral = PersonAxis(draw.stiffness, draw.damping, 0.0, grasp[0])
     twist = PersonAxis(k_r, b_r, 0.0, grasp[1])
-    loop = NoisyLoop(lateral, twist, seed) if arm == 'kinematic' else PandaTask(task, draw, seed)
+    loop = (NoisyLoop if arm == 'kinematic' else NoisyPanda)(lateral, twist, seed)
 
     def person(loop, t):
         loop.targets[axis] = minimum_jerk(t - draw.reaction, distance, move_time) if move_time else 0.0
-        if arm == 'kinematic' and let_go is not None and t >= draw.reaction + let_go:
+        if let_go is not None and t >= draw.reaction + let_go and loop.lateral.stiffness > 0.0:
             loop.lateral = PersonAxis(0.0, 0.0, 0.0, grasp[0])     # nothing holds the forearm
 
     supervisor = Supervisor(ComplianceLaw(params), SafetyLimits())
@@ -380,46 +380,36 @@ def result_row(label: str, results: list[TaskResult], task: str, scale: float, r
             f'{shown} | {max(r.reversals for r in results)} | {sum(r.lowered for r in results)} / {stops} |')
 
 
-class PandaTask:
-    """The task on the simulated Panda (arm_sim, as test.support.arm_loop.PandaPersonLoop):
-    its person holds the grasp directly, so the person in series with the grasp is one
-    spring-damper there, the series impedance to first order in s (k_s, b (k_g / (k + k_g))^2);
-    their target follows the task's path in 20 ms pieces; the estimator's noise on the wrench."""
+class NoisyPanda:
+    """The simulated Panda (test.support.arm_loop.PandaPersonLoop: arm_sim's MuJoCo arm behind
+    its Servo-like interface, the person in series with the grasp), the estimator's noise on
+    the wrench. Its targets and person change mid-run as the integrating arm's."""
 
-    def __init__(self, task: str, draw: Draw, seed: int):
-        from arm_sim import ArmSim, PersonParams, ServoParams
-        from arm_sim.model import READY
-        from arm_sim.person import LET_GO
-        from gripper_model.description import load_description
+    def __init__(self, lateral, twist_axis, seed):
         from test.support.arm_loop import PandaPersonLoop
-        axis, distance, move_time, let_go, duration = TASKS[task]
-        grasp = [draw.grasp_factor * g for g in DEFAULT_GRASP]
-        k, b = draw.stiffness, draw.damping
-        k_r, b_r = k * st.LEVER ** 2, b * st.LEVER ** 2
-        person = PersonParams(st.series(k, grasp[0]), b * (grasp[0] / (k + grasp[0])) ** 2,
-                              st.series(k_r, grasp[1]), b_r * (grasp[1] / (k_r + grasp[1])) ** 2)
-        rows = [(0.0, 'hold', 0.0, 0.0, 0.0, False)]
-        for t in np.arange(draw.reaction + 0.02, draw.reaction + move_time + 0.021, 0.02) if move_time else ():
-            offset = float(minimum_jerk(t - draw.reaction, distance, move_time))
-            rows.append((float(t), 'guide', offset if axis == 0 else 0.0, 0.0, offset if axis else 0.0, True))
-        if let_go is not None:
-            rows.append((draw.reaction + let_go, LET_GO, 0.0, 0.0, 0.0, False))
-        mount = load_description('taislab_4f_compliant').mount
-        self.arm = ArmSim(mount.flange_z, mount.palm_z, READY, ServoParams(), person, tuple(rows))
-        self.loop = PandaPersonLoop.__new__(PandaPersonLoop)
-        self.loop.arm, self.loop.start, self.loop.events = self.arm, self.arm.pose(), []
-        self.arm.start_task()
-        self.targets = np.zeros(2)
+        self.panda = PandaPersonLoop(lateral, twist_axis)
         self.rng = np.random.default_rng(seed)
 
+    @property
+    def targets(self):
+        return self.panda.targets
+
+    @property
+    def lateral(self):
+        return self.panda.lateral
+
+    @lateral.setter
+    def lateral(self, axis):
+        self.panda.lateral = axis
+
     def step(self, twist, dt):
-        self.loop.step(twist, dt)
+        self.panda.step(twist, dt)
 
     def wrench(self):
-        return self.loop.wrench() + self.rng.normal(0.0, 1.0, 3) * [0.3, 0.0, 0.02]
+        return self.panda.wrench() + self.rng.normal(0.0, 1.0, 3) * [0.3, 0.0, 0.02]
 
     def errors(self):
-        return self.targets - self.loop.displacement()
+        return self.panda.errors()
 
 
 def arm_sim_rows(n_draws: int, seed: int) -> list[str]:
@@ -428,9 +418,9 @@ def arm_sim_rows(n_draws: int, seed: int) -> list[str]:
     drawn = draws(n_draws, seed)
     lines = ['## 3. The same tasks on the physics arm', '',
              f'arm_sim\'s MuJoCo Panda at its ready pose behind its Servo-like interface (its joint '
-             f'controllers\' lag, its give under the force) in place of the integrating arm; the first '
-             f'{n_draws} draws of part 2; the person holds the grasp, the series impedance to first order '
-             '(part 2 has it exactly). Columns as in part 2.', '']
+             f'controllers\' lag, its give under the force) in place of the integrating arm, the person '
+             f'in series with the grasp as there; the first {n_draws} draws of part 2. Columns as in part 2.',
+             '']
     rows = {label: CONTROLLERS[label] for label in ("authors' constant gain", 'new defaults, constant',
                                                       'new defaults, variable admittance')}
     for task in TASKS:

@@ -20,6 +20,7 @@ PARAMS = ComplianceParams()
 LATERAL = PersonAxis(300.0, 10.0, 0.04)      # the person pulls the grasp 4 cm along its X
 NO_TWIST = PersonAxis(1.0, 0.2, 0.0)
 HOLD = PersonAxis(300.0, 10.0, 0.0)
+TWIST = PersonAxis(3.0, 0.2, 0.3)           # the person turns the grasp 0.3 rad about its Z
 
 
 def supervisor():

@@ -8,13 +8,11 @@ Outside it (a stiffer loop, a longer delay) the loop rings: the supervisor's rin
 halves the gains, and stops the arm if it goes on ringing; far outside, the oscillation
 grows so fast that the force limit stops it first.
 
-The grid runs on the kinematic integrator the analysis assumes, the grasp's spring in series
-with the person exactly, and on the simulated Panda (test.support.arm_loop: arm_sim's MuJoCo
-arm behind its Servo-like interface, with its joint controllers' lag and its give under the
-person's force), whose person holds the grasp directly: there the person and the grasp are
-one spring-damper, the series impedance to first order in s (k_s, b (k_g / (k + k_g))^2). The
-runs outside the envelope, which test the supervisor against the linear model's margins, are
-on the kinematic integrator."""
+The grid runs on the kinematic integrator the analysis assumes and on the simulated Panda
+(test.support.arm_loop: arm_sim's MuJoCo arm behind its Servo-like interface, with its joint
+controllers' lag and its give under the person's force), the grasp's spring in series with
+the person on both. The runs outside the envelope, which test the supervisor against the
+linear model's margins, are on the kinematic integrator."""
 import math
 
 import numpy as np
@@ -87,22 +85,12 @@ def test_the_gain_ranges_are_the_envelope_s_highest_gains():
     assert torque <= st.max_gain(50.0, 0.0, True, DEFAULT_GRASP) < torque * 1.02
 
 
-def in_series(stiffness, damping, grasp, start):
-    """The person in series with the grasp: the kinematic loop's exact one, the Panda's
-    first-order equivalent (its person holds the grasp directly)."""
-    series = st.series(stiffness, grasp)
-    exact = PersonAxis(stiffness, damping, start / series, grasp)
-    equivalent = PersonAxis(series, damping * (grasp / (stiffness + grasp)) ** 2, start / series)
-    return exact, equivalent
-
-
 def the_run(stiffness, damping, delay, duration, grasp_factor, arm='kinematic', params=DEFAULTS):
     k_r, b_r = stiffness * st.LEVER ** 2, damping * st.LEVER ** 2
     grasp = [grasp_factor * g for g in DEFAULT_GRASP]
-    lateral = in_series(stiffness, damping, grasp[0], START_FORCE)
-    twist = in_series(k_r, b_r, grasp[1], START_TORQUE)
-    loop = (ArmPersonLoop(lateral[0], twist[0]) if arm == 'kinematic'
-            else PandaPersonLoop(lateral[1], twist[1]))
+    lateral = PersonAxis(stiffness, damping, START_FORCE / st.series(stiffness, grasp[0]), grasp[0])
+    twist = PersonAxis(k_r, b_r, START_TORQUE / st.series(k_r, grasp[1]), grasp[1])
+    loop = ArmPersonLoop(lateral, twist) if arm == 'kinematic' else PandaPersonLoop(lateral, twist)
     supervisor = Supervisor(ComplianceLaw(params), SafetyLimits())
     return run_supervised(supervisor, loop, duration, delay)
 
