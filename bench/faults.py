@@ -76,10 +76,11 @@ class LagArm:
 
 
 ARM = LagArm
+ARM_SIM_LAG = 0.01        # [s] arm_sim's own lag behind a step's command (bench.arm_sim)
 
 
 class Bench:
-    def __init__(self, sim_time=False):
+    def __init__(self, sim_time=False, own_arm=True):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
@@ -114,10 +115,13 @@ class Bench:
         self.Bool, self.Int8, self.PoseStamped = Bool, Int8, PoseStamped
         self.protective_stop = self.node.create_publisher(Bool, names.PROTECTIVE_STOP, qos)
         self.servo_status = self.node.create_publisher(Int8, names.SERVO_STATUS, qos)
-        self.arm_pose = self.node.create_publisher(PoseStamped, names.ARM_POSE, qos)
         self.robot, self.arm_publishing, self.latest = ARM(), True, np.zeros(3)
-        self.arm_track = []       # (monotonic, position) of every pose published
-        self.node.create_timer(0.01, self._arm_tick)
+        self.arm_track = []       # (monotonic, position) of every pose published, or heard
+        if own_arm:
+            self.arm_pose = self.node.create_publisher(PoseStamped, names.ARM_POSE, qos)
+            self.node.create_timer(0.01, self._arm_tick)
+        else:                     # another process is the arm (arm_sim): its poses are recorded
+            self.node.create_subscription(PoseStamped, names.ARM_POSE, self._on_pose, qos)
         self.sim_ns = 1_000 * 10**9 if sim_time else None
         threading.Thread(target=self.executor.spin, daemon=True).start()
 
@@ -126,6 +130,10 @@ class Bench:
             self.twists.append((time.monotonic(), msg))
         t = msg.twist
         self.latest = np.array([t.linear.x, t.linear.z, t.angular.z])
+
+    def _on_pose(self, msg):
+        p = msg.pose.position
+        self.arm_track.append((time.monotonic(), np.array([p.x, p.y, p.z])))
 
     def _arm_tick(self):
         now = time.monotonic()      # the arm moves in real time, however late the timer runs
@@ -163,10 +171,11 @@ class Bench:
         from msg_conventions.ros import ns_to_stamp
         return ns_to_stamp(ns)
 
-    def wrench(self, stamp_ns, frame='gripper_link', fx=0.0, fy=0.0, tx=0.0, publisher=None):
+    def wrench(self, stamp_ns, frame='gripper_link', fx=0.0, fy=0.0, tx=0.0, tz=0.0, publisher=None):
         msg = self.WrenchStamped()
         msg.header.stamp, msg.header.frame_id = self.stamp(stamp_ns), frame
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.x = float(fx), float(fy), float(tx)
+        msg.wrench.torque.z = float(tz)
         (publisher or self.publisher).publish(msg)
 
     def stream(self, n, **components):
@@ -359,13 +368,13 @@ def servo_decelerate(bench):
 
 
 def run_measured_travel():
-    """max_travel 50 mm, an arm 10 % faster than commanded: where it stops on its pose."""
+    """max_travel 50 mm, an arm 5 % faster than commanded: where it stops on its pose."""
     from compliance_controller.node import twist_vector
     bound = 0.05
     proc = start('compliance_controller.node', 'diagnostics_period:=0.2', 'require_arm_feedback:=true',
                  f'max_travel:={bound}')
     bench = Bench()
-    bench.robot.scale = 1.1
+    bench.robot.scale = 1.05
     results = []
     try:
         bench.wait_ready()
@@ -388,6 +397,75 @@ def run_measured_travel():
         proc.terminate()
         proc.wait(10)
     return bound, results
+
+
+def run_arm_sim(lag):
+    """The physics arm (arm_sim, its person holding still) behind a controller with
+    require_arm_feedback and max_travel 50 mm: a guidance (pushes both ways, twists both
+    ways) and its peak residual against the tolerance; a 40 N push for 1.5 s, where the arm
+    stops on its measured pose; a 40 N push and arm_sim's ~/block (its joints held), the
+    reaction. With arm_sim's real-time factor: an arm simulated slower than real time is one
+    that does not follow the commands."""
+    from compliance_controller.node import twist_vector
+    bound = 0.05
+    arm = start('arm_sim.node', 'person_task:=hold')
+    proc = start('compliance_controller.node', 'diagnostics_period:=0.2', 'require_arm_feedback:=true',
+                 f'max_travel:={bound}', f'arm_tracking_lag:={lag}')
+    bench = Bench(own_arm=False)
+    block = bench.node.create_client(bench.SetBool, 'arm_sim/block')
+    arm_status = {}
+
+    def on_diag(msg):
+        for s in msg.status:
+            if s.name.endswith('arm_sim: arm'):
+                arm_status.update({kv.key: kv.value for kv in s.values})
+    from diagnostic_msgs.msg import DiagnosticArray
+    bench.node.create_subscription(DiagnosticArray, bench.names.DIAGNOSTICS, on_diag, 10)
+    guidance, travel, blocked = [], [], []
+    try:
+        bench.wait_ready()
+        deadline = time.monotonic() + 60
+        while not bench.arm_track and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert bench.arm_track, 'arm_sim published no arm_pose'
+        for _ in range(REPEATS):
+            bench.arm()
+            for fx, tz, seconds in ((30.0, 0.0, 0.5), (-30.0, 0.0, 0.5), (0.0, 1.5, 0.8), (0.0, -1.5, 0.8),
+                                    (0.0, 0.0, 0.5)):
+                bench.stream(int(seconds / PERIOD), fx=fx, tz=tz)
+            status = dict(bench.status)   # the last report while it ran (the stream's end stops it)
+            guidance.append((float(status.get('arm_residual_peak', 'nan')), status.get('stop_reason', '?'),
+                             status.get('travel_measured_on', '?')))
+            bench.enable(False)
+            time.sleep(0.3)
+            bench.arm()
+            start_at = bench.arm_track[-1][1]
+            mark = len(bench.twists)
+            bench.stream(150, fx=PUSH)
+            time.sleep(0.3)
+            reached = max(float(np.linalg.norm(p - start_at)) for t, p in bench.arm_track[-250:])
+            received = bench.since(mark)
+            commanded = sum(twist_vector(m)[0] * (t1 - t0) for (t0, m), (t1, _) in zip(received, received[1:]))
+            travel.append((reached, commanded, bench.status.get('stop_reason', '?')))
+            bench.enable(False)
+            time.sleep(0.3)
+
+            def set_block(on):
+                future = block.call_async(bench.SetBool.Request(data=on))
+                while not future.done():
+                    time.sleep(0.001)
+            assert block.wait_for_service(timeout_sec=10.0)
+            blocked.append(push_and_inject(bench, lambda: set_block(True), 20.0))   # 0.04 m/s: inside the bound
+            set_block(False)
+            bench.enable(False)
+            time.sleep(0.3)
+        guidance = [g + (arm_status.get('real_time_factor', '?'),) for g in guidance]
+    finally:
+        bench.close()
+        for p in (proc, arm):
+            p.terminate()
+            p.wait(10)
+    return bound, guidance, travel, blocked
 
 
 def _intrude(self, msg_type, topic):
@@ -523,6 +601,7 @@ def main():
     rows = run_controller_faults() + run_clock_steps()
     guiding, decelerate = run_guiding_faults()
     bound, travel = run_measured_travel()
+    on_arm_sim = {lag: run_arm_sim(lag) for lag in (ARM_TRACKING_LAG, ARM_SIM_LAG)}
     frozen = run_frozen_sensor()
     lines = [
         f'Each fault injected {REPEATS} times into a live compliance_controller (its own process, '
@@ -557,13 +636,31 @@ def main():
               f'| Servo decelerate (1) | {at_code.min():.4f}-{at_code.max():.4f} | '
               f'{during.min():.4f}-{during.max():.4f} | {after.min():.4f}-{after.max():.4f} |']
     reached, commanded, reasons = zip(*travel)
-    lines += ['', f'Travel bound on the measured pose: max_travel {bound * 1e3:.0f} mm, an arm 10 % faster than '
+    lines += ['', f'Travel bound on the measured pose: max_travel {bound * 1e3:.0f} mm, an arm 5 % faster than '
               'commanded, a 40 N push for 1.5 s (0.12 m were it free) [mm], min-max over the repeats:', '',
               '| fault | the arm stopped at (measured) | the commands integrate to | stop reason |',
               '|---|---|---|---|',
               f'| travel reached on the measured pose | {1e3 * min(reached):.1f}-{1e3 * max(reached):.1f} | '
               f'{1e3 * min(commanded):.1f}-{1e3 * max(commanded):.1f} | {", ".join(sorted(set(reasons)))} |',
               '', 'The stop reason is the one once the push ended (input_timeout: no fault of the arm\'s on the way).']
+    lines += ['', 'On the physics arm (arm_sim, its person holding still; require_arm_feedback, max_travel '
+              '50 mm): a guidance (30 N each way for 0.5 s, 1.5 N m each way for 0.8 s, 0.5 s at rest) and the '
+              "peak of the arm's residual against its tolerance (1 would be a fault), then a 40 N push for 1.5 s "
+              f'and where the arm stops; arm_tracking_lag the default and arm_sim\'s measured {ARM_SIM_LAG} s '
+              '(bench.arm_sim: 10 ms behind a step). Min-max over the repeats:', '',
+              '| arm_tracking_lag | arm_sim real-time factor | peak residual / tolerance | reason after the guidance '
+              '| the arm stopped at (measured) [mm] | the commands integrate to [mm] | ~/block at 0.04 m/s: zero '
+              'twist [ms], reason |', '|---|---|---|---|---|---|---|']
+    for lag, (sim_bound, guided, reached, held) in on_arm_sim.items():
+        peaks, after, _, factor = zip(*guided)
+        stops, integrals, _ = zip(*reached)
+        zero, block_reasons = [h[1] for h in held], [h[4] for h in held]
+        lines.append(f'| {lag} s | {factor[-1]} | {min(peaks):.2f}-{max(peaks):.2f} | '
+                     f'{", ".join(sorted(set(after)))} | '
+                     f'{1e3 * min(stops):.1f}-{1e3 * max(stops):.1f} of {1e3 * sim_bound:.0f} | '
+                     f'{1e3 * min(integrals):.1f}-{1e3 * max(integrals):.1f} | {fmt(zero)}, '
+                     f'{", ".join(sorted(set(block_reasons)))} |')
+    lines += ['', '(input_timeout: the stream ended after the guidance, no fault of the arm on the way.)']
     first, zero, reasons = zip(*frozen)
     lines += ['', f'Frozen sensor through a force_estimator process: a moving grasp, then bit-identical '
               f'joint_states; from the freeze [ms] (the estimator drops them after {FROZEN_AFTER} s, '

@@ -73,6 +73,7 @@ class ArmTracker:
 
     def __init__(self, lag: float):
         self.lag = lag
+        self.peak = 0.0
         self.latest = None          # (position, rotation, mono) of the last accepted pose
         self.reference = None       # (position, rotation) at start(): None while not tracking
         self.command = np.zeros(3)  # the last commanded (vx, vz, wz), gripper frame
@@ -95,6 +96,7 @@ class ArmTracker:
         """Enable: the latest pose, if fresh, is the reference; the model starts at rest there."""
         self.reference = self.latest[:2] if fresh and self.latest is not None else None
         self.command = np.zeros(3)
+        self.peak = 0.0                     # the largest residual / tolerance since start()
         self.velocity = np.zeros(3)         # the model's (vx, vz, wz)
         self.position = np.zeros(3)         # the model's, in the reference frame
         self.yaw = 0.0
@@ -158,6 +160,7 @@ class ArmTracker:
 
     def _judge(self) -> tuple[str, str] | None:
         (linear, angular), (linear_tol, angular_tol) = self.residual(), self.tolerance()
+        self.peak = max(self.peak, linear / linear_tol, angular / angular_tol)
         if linear <= linear_tol and angular <= angular_tol:
             return None
         still = not np.any(np.abs(self.command) > STILL_SPEED) and not np.any(

@@ -284,6 +284,7 @@ class ComplianceControllerNode(Node):
             'servo_status': f'{sv.servo_code} {SERVO_CODES[sv.servo_code]}',
             'seconds_since_last_arm_pose': 'never' if sv.arm.latest is None else f'{sv.arm.age(now):.3f}',
             'travel_measured_on': 'arm_pose' if sv.arm.reference is not None else 'the commands',
+            'arm_residual_peak': f'{sv.arm.peak:.3f}',    # of its tolerance, since enable (1: a fault)
         }
         values.update({f'pauses_{cause}': sv.pauses[cause] for cause in PAUSES})
         values.update({f'rejected_{cause}': sv.rejected[cause] for cause in INPUT_REJECTIONS})

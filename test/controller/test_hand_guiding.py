@@ -342,7 +342,7 @@ def test_an_arm_that_follows_is_no_fault_over_a_guidance(arm):
                             (PUSH, 0.0, 0.5), (0.0, 0.0, 1.0)):
         b.guide(seconds, fx, tz)
     assert b.sv.state == RUNNING and b.sv.faults == {}, b.sv.events[-3:]
-    assert b.sv.arm.reference is not None
+    assert b.sv.arm.reference is not None and 0.0 < b.sv.arm.peak <= 1.0     # reported in /diagnostics
     assert max(abs(speeds(b.commands))) == pytest.approx(0.11, rel=1e-2)
 
 
