@@ -112,6 +112,7 @@ def test_a_decelerate_code_keeps_the_command_from_rising(probe):
 
 def test_a_second_device_publisher_stops_and_is_an_error(probe):
     with TestNode('second_device') as other:
+        probe.arm()                                              # (its start may outlast max_input_age)
         probe.replies(probe.stream(40, fx=40.0))
         start = probe.count()
         done = threading.Event()
