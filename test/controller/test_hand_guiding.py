@@ -35,7 +35,8 @@ from compliance_controller.safety import (
 from test.controller.test_controller_safety import DT, Bench
 
 PARAMS = ComplianceParams()
-PUSH = 40.0                      # [N]: 0.08 m/s at the default gain
+GAIN, TORQUE_GAIN = PARAMS.gain[0], PARAMS.gain[2]
+PUSH = 0.08 / GAIN               # [N]: the push that commands 0.08 m/s at the default gain
 BASE_ROTATION = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])   # gripper x = base y
 
 
@@ -309,12 +310,12 @@ def test_a_servo_halt_stops_at_once_latches_and_is_named(code):
 @pytest.mark.parametrize('code', [1, 3, 4])
 def test_a_servo_decelerate_keeps_the_command_from_rising_while_it_lasts(code):
     b = Guided()
-    b.running(10.0)
+    b.running(0.02 / GAIN)                                       # 0.02 m/s
     held = b.sv.law.velocity[0]
     b.sv.on_servo_status(code, b.mono)
     rising = speeds(b.stream(30, PUSH))                          # the person pushes harder
     assert np.all(rising <= held + 1e-12) and b.sv.state == RUNNING
-    falling = speeds(b.stream(30, 3.0))                          # and eases off: it may fall
+    falling = speeds(b.stream(30, 0.01 / GAIN))                  # and eases off: it may fall
     assert falling[-1] < held
     assert np.all(speeds(b.stream(10, PUSH)) <= falling[-1] + 1e-12)   # and not rise again
     b.sv.on_servo_status(0, b.mono)
@@ -337,10 +338,10 @@ def test_an_arm_that_follows_is_no_fault_over_a_guidance(arm):
     # Pushes at up to the speed limit and back, a twist, a release and a stop: every arm
     # whose lag is within the margin the tolerance covers follows without a fault.
     b = Guided(arm)
-    b.running(10.0)
-    for fx, tz, seconds in ((55.0, 0.0, 1.0), (-50.0, 0.0, 1.0), (0.0, 1.5, 1.0), (0.0, -1.5, 0.5),
-                            (PUSH, 0.0, 0.5), (0.0, 0.0, 1.0)):
-        b.guide(seconds, fx, tz)
+    b.running(0.02 / GAIN)
+    for v, w, seconds in ((0.11, 0.0, 1.0), (-0.10, 0.0, 1.0), (0.0, 0.15, 1.0), (0.0, -0.15, 0.5),
+                          (0.08, 0.0, 0.5), (0.0, 0.0, 1.0)):
+        b.guide(seconds, v / GAIN, w / TORQUE_GAIN)
     assert b.sv.state == RUNNING and b.sv.faults == {}, b.sv.events[-3:]
     assert b.sv.arm.reference is not None and 0.0 < b.sv.arm.peak <= 1.0     # reported in /diagnostics
     assert max(abs(speeds(b.commands))) == pytest.approx(0.11, rel=1e-2)

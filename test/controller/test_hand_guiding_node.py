@@ -10,7 +10,7 @@ from std_msgs.msg import Bool, Int8
 
 from msg_conventions import names
 from msg_conventions.ros import contract_qos, ns_to_stamp
-from test.controller.test_controller_node import ERROR, Probe, check_stop_ramp, vector
+from test.controller.test_controller_node import ERROR, PARAMS, Probe, check_stop_ramp, vector
 from test.support.rosutil import NodeProcess, TestNode
 
 WARN = b'\x01'
@@ -98,16 +98,17 @@ def test_a_servo_halt_zeroes_at_once_named_and_an_unknown_code_is_counted(probe)
 
 
 def test_a_decelerate_code_keeps_the_command_from_rising(probe):
-    probe.replies(probe.stream(40, fx=10.0))
+    slow, fast = 0.02 / PARAMS.gain[0], 0.08 / PARAMS.gain[0]     # [N]: 0.02 and 0.08 m/s
+    probe.replies(probe.stream(40, fx=slow))
     probe.status.publish(Int8(data=1))
-    settled = probe.replies(probe.stream(20, fx=10.0))             # the status has arrived by now
+    settled = probe.replies(probe.stream(20, fx=slow))             # the status has arrived by now
     held = vector(settled[-1])[0]
     assert held > 0.0
-    stamps = probe.stream(40, fx=40.0)
+    stamps = probe.stream(40, fx=fast)
     assert max(vector(m)[0] for m in probe.replies(stamps)) <= held + 1e-12    # pushed harder: no faster
     assert probe.latest_report()['servo_status'].startswith('1 decelerate')
     probe.status.publish(Int8(data=0))
-    assert vector(probe.replies(probe.stream(60, fx=40.0))[-1])[0] > held
+    assert vector(probe.replies(probe.stream(60, fx=fast))[-1])[0] > held
 
 
 def test_a_second_device_publisher_stops_and_is_an_error(probe):
