@@ -3,7 +3,7 @@
 The compliance_controller runs in its own process on the defaults; this process is the
 estimator (interaction_wrench at 100 Hz, stamped now) and the arm (it records twist_cmd).
 For each fault: arm the controller as a person would (a quiet stream, ~/enable), push with
-40 N for 0.5 s (0.08 m/s), inject the fault, and record, from the moment of injection: the
+for 0.5 s at 0.08 m/s (PUSH), inject the fault, and record, from the moment of injection: the
 first stop twist (stamped by the node, not a wrench's), the zero twist, how many law
 commands still followed, whether anything came after the zero, and the stop reason the
 controller reports. The frozen sensor goes through a force_estimator process: this process
@@ -31,6 +31,7 @@ import time
 
 import numpy as np
 
+from compliance_controller.law import ComplianceParams
 from compliance_controller.safety import ARM_TRACKING_LAG, ENABLE_MIN_ACCEPTED
 from msg_conventions.frozen import FROZEN_AFTER
 from msg_conventions.stamps import stamp_to_ns
@@ -38,7 +39,8 @@ from msg_conventions.stamps import stamp_to_ns
 from .common import REPO, write_results
 
 PERIOD = 0.01
-PUSH = 40.0          # [N]: 0.08 m/s at the default gain
+GAIN, TORQUE_GAIN = ComplianceParams().gain[0], ComplianceParams().gain[2]
+PUSH = 0.08 / GAIN   # [N]: the push that commands 0.08 m/s at the default gain
 REPEATS = 3
 
 
@@ -345,13 +347,13 @@ def run_guiding_faults():
 
 
 def servo_decelerate(bench):
-    """Servo's decelerate code at 20 N (0.04 m/s), then a 40 N push: (speed at the code, the
+    """Servo's decelerate code at 0.04 m/s, then the 0.08 m/s push: (speed at the code, the
     highest law command after it [m/s], the highest once the code is 0 again)."""
     from compliance_controller.node import twist_vector
     bench.arm()
-    bench.stream(50, fx=20.0)
+    bench.stream(50, fx=0.04 / GAIN)
     bench.servo_status.publish(bench.Int8(data=1))
-    bench.stream(10, fx=20.0)
+    bench.stream(10, fx=0.04 / GAIN)
     at_code = twist_vector(bench.twists[-1][1])[0]
     mark = len(bench.twists)
     bench.stream(50, fx=PUSH)
@@ -402,8 +404,8 @@ def run_measured_travel():
 def run_arm_sim(lag):
     """The physics arm (arm_sim, its person holding still) behind a controller with
     require_arm_feedback and max_travel 50 mm: a guidance (pushes both ways, twists both
-    ways) and its peak residual against the tolerance; a 40 N push for 1.5 s, where the arm
-    stops on its measured pose; a 40 N push and arm_sim's ~/block (its joints held), the
+    ways) and its peak residual against the tolerance; the push for 1.5 s, where the arm
+    stops on its measured pose; a 0.04 m/s push and arm_sim's ~/block (its joints held), the
     reaction. With arm_sim's real-time factor: an arm simulated slower than real time is one
     that does not follow the commands."""
     from compliance_controller.node import twist_vector
@@ -430,9 +432,9 @@ def run_arm_sim(lag):
         assert bench.arm_track, 'arm_sim published no arm_pose'
         for _ in range(REPEATS):
             bench.arm()
-            for fx, tz, seconds in ((30.0, 0.0, 0.5), (-30.0, 0.0, 0.5), (0.0, 1.5, 0.8), (0.0, -1.5, 0.8),
-                                    (0.0, 0.0, 0.5)):
-                bench.stream(int(seconds / PERIOD), fx=fx, tz=tz)
+            for v, w, seconds in ((0.06, 0.0, 0.5), (-0.06, 0.0, 0.5), (0.0, 0.15, 0.8), (0.0, -0.15, 0.8),
+                                  (0.0, 0.0, 0.5)):
+                bench.stream(int(seconds / PERIOD), fx=v / GAIN, tz=w / TORQUE_GAIN)
             status = dict(bench.status)   # the last report while it ran (the stream's end stops it)
             guidance.append((float(status.get('arm_residual_peak', 'nan')), status.get('stop_reason', '?'),
                              status.get('travel_measured_on', '?')))
@@ -455,7 +457,7 @@ def run_arm_sim(lag):
                 while not future.done():
                     time.sleep(0.001)
             assert block.wait_for_service(timeout_sec=10.0)
-            blocked.append(push_and_inject(bench, lambda: set_block(True), 20.0))   # 0.04 m/s: inside the bound
+            blocked.append(push_and_inject(bench, lambda: set_block(True), 0.04 / GAIN))   # within the bound
             set_block(False)
             bench.enable(False)
             time.sleep(0.3)
@@ -629,23 +631,23 @@ def main():
         lines.append(f'| {name} | {fmt(first)} | {fmt(zero)} | {max(followed)} | {max(after)} | '
                      f'{", ".join(sorted(set(reasons)))} |')
     at_code, during, after = (np.array(v) for v in zip(*decelerate))
-    lines += ['', 'Servo decelerate (1) at 20 N, then a 40 N push for 0.5 s, then the code 0 and 40 N for '
-              '0.5 s [m/s], min-max over the repeats:', '',
+    lines += ['', 'Servo decelerate (1) at 0.04 m/s, then the 0.08 m/s push for 0.5 s, then the code 0 and the '
+              'push for 0.5 s [m/s], min-max over the repeats:', '',
               '| fault | speed at the code | highest law command under the code | highest after it |',
               '|---|---|---|---|',
               f'| Servo decelerate (1) | {at_code.min():.4f}-{at_code.max():.4f} | '
               f'{during.min():.4f}-{during.max():.4f} | {after.min():.4f}-{after.max():.4f} |']
     reached, commanded, reasons = zip(*travel)
     lines += ['', f'Travel bound on the measured pose: max_travel {bound * 1e3:.0f} mm, an arm 5 % faster than '
-              'commanded, a 40 N push for 1.5 s (0.12 m were it free) [mm], min-max over the repeats:', '',
+              'commanded, the 0.08 m/s push for 1.5 s (0.12 m were it free) [mm], min-max over the repeats:', '',
               '| fault | the arm stopped at (measured) | the commands integrate to | stop reason |',
               '|---|---|---|---|',
               f'| travel reached on the measured pose | {1e3 * min(reached):.1f}-{1e3 * max(reached):.1f} | '
               f'{1e3 * min(commanded):.1f}-{1e3 * max(commanded):.1f} | {", ".join(sorted(set(reasons)))} |',
               '', 'The stop reason is the one once the push ended (input_timeout: no fault of the arm\'s on the way).']
     lines += ['', 'On the physics arm (arm_sim, its person holding still; require_arm_feedback, max_travel '
-              '50 mm): a guidance (30 N each way for 0.5 s, 1.5 N m each way for 0.8 s, 0.5 s at rest) and the '
-              "peak of the arm's residual against its tolerance (1 would be a fault), then a 40 N push for 1.5 s "
+              '50 mm): a guidance (0.06 m/s each way for 0.5 s, 0.15 rad/s each way for 0.8 s, 0.5 s at rest) and the '
+              "peak of the arm's residual against its tolerance (1 would be a fault), then the 0.08 m/s push for 1.5 s "
               f'and where the arm stops; arm_tracking_lag the default and arm_sim\'s measured {ARM_SIM_LAG} s '
               '(bench.arm_sim: 10 ms behind a step). Min-max over the repeats:', '',
               '| arm_tracking_lag | arm_sim real-time factor | peak residual / tolerance | reason after the guidance '
