@@ -34,6 +34,8 @@
   <exec_depend>xacro</exec_depend>
   <!-- arm_sim: MuJoCo (the physics of the simulated Panda). Its PyPI package has no rosdep key:
        after rosdep install, pip install mujoco==4.2.0 (README.md, "On a robot PC") -->
+  <!-- foxglove-sdk (gripper_view's Foxglove server) has no rosdep key either:
+       pip install foxglove-sdk==0.30.3 (README.md, "On a robot PC") -->
   <!-- rosbags (the bags' reader and writer, for the phri tool) has no rosdep key:
        after rosdep install, pip install rosbags==0.11.9 (README.md, "On a robot PC") -->
 

@@ -39,9 +39,10 @@ spin_once(timeout_sec=0.1), as the nodes did before the events executor. Floor: 
 rclpy nodes (`bench.chain_bare`) passing the same topics with no computation, `rclpy.spin`
 each: what a naive rclpy chain costs on this machine before any work is done.
 
-With `--view`: every run once more with `gripper_view` beside the chain (its own process, its
-Foxglove server on a free port) and a Foxglove client here subscribed to every channel it
-serves, alternating with the runs without it; rows in bench/results/chain_view.md. The view's
+With `--view`: every run also with `gripper_view` beside the chain (its own process, its
+Foxglove server on a free port), once with nobody watching and once with a Foxglove client
+(a process of its own) subscribed to what the shipped layout shows, in turn with the runs without
+it; rows in bench/results/chain_view.md. The view's
 own CPU is not in the chain's CPU columns: its column is separate.
 
 Writes bench/results/chain.md (chain_view.md with --view).
@@ -73,7 +74,9 @@ WARMUP_S = 2.0
 RECORDING_RATE = 100.0         # interT1's joint_states [Hz]
 BUSY = [sys.executable, '-c', 'while True: pass']      # one core held
 LABELS = {'three': 'three processes', 'one': 'one process (gripper_pipeline)',
-          'three+view': 'three processes + gripper_view, a Foxglove client watching',
+          'three+view': 'three processes + gripper_view, a Foxglove client with the layout watching',
+          'three+idle': 'three processes + gripper_view, nobody watching',
+          'one+idle': 'one process + gripper_view, nobody watching',
           'one+view': 'one process + gripper_view, a Foxglove client watching',
           'baseline': 'three processes, SingleThreadedExecutor spin_once (before)',
           'bare': 'floor: three bare rclpy nodes, no computation (bench.chain_bare)'}
@@ -160,22 +163,33 @@ def node_commands(deployment: str, port: str, traced: Path | None) -> list[list[
 
 class Viewer:
     """gripper_view beside the chain, and a Foxglove WebSocket client (a process of its own, as
-    a viewer would be) subscribed to every channel it advertises, reading every message."""
+    a viewer would be) subscribed to what the shipped layout shows, reading every message."""
 
-    def __init__(self, env: dict, tmp: Path):
+    def __init__(self, env: dict, tmp: Path, watch: bool = True):
         import socket
         with socket.socket() as s:
             s.bind(('127.0.0.1', 0))
-            port = s.getsockname()[1]
+            port = self.port = s.getsockname()[1]
         self.count_file = tmp / 'watched'
         self.proc = subprocess.Popen([sys.executable, '-m', 'gripper_view.node', '--ros-args', '-r', '__ns:=/gripper',
                                       '--log-level', 'warn', '-p', f'foxglove_port:={port}'],
                                      cwd=REPO, env=env, stdout=subprocess.DEVNULL)
-        self.client = subprocess.Popen([sys.executable, '-m', 'bench.chain', '--watch', str(port),
-                                        '--out', str(self.count_file)], cwd=REPO, env=env)
+        # the client stands for the Foxglove app, on another computer as a rule: here it yields the CPU
+        self.client = subprocess.Popen(['nice', '-n', '19', sys.executable, '-m', 'bench.chain', '--watch', str(port),
+                                        '--out', str(self.count_file)], cwd=REPO, env=env) if watch else None
 
     def wait_watching(self, timeout: float) -> bool:
+        """The client got its first message; without a client, the view's server is up."""
         deadline = time.monotonic() + timeout
+        if self.client is None:
+            import socket
+            while time.monotonic() < deadline:
+                try:
+                    socket.create_connection(('127.0.0.1', self.port), timeout=1).close()
+                    return True
+                except OSError:
+                    time.sleep(0.05)
+            return False
         while time.monotonic() < deadline:
             if self.count_file.exists():
                 return True
@@ -186,9 +200,10 @@ class Viewer:
         return int(self.count_file.read_text() or 0) if self.count_file.exists() else 0
 
     def close(self) -> int:
-        for proc in (self.client, self.proc):
+        procs = [p for p in (self.client, self.proc) if p is not None]
+        for proc in procs:
             proc.send_signal(signal.SIGINT)
-        for proc in (self.client, self.proc):
+        for proc in procs:
             try:
                 proc.wait(15)
             except subprocess.TimeoutExpired:
@@ -197,11 +212,29 @@ class Viewer:
         return self.proc.returncode
 
 
+def layout_topics() -> set[str]:
+    """The topics the shipped Foxglove layout shows (what the app subscribes to with it)."""
+    found = set()
+
+    def walk(node):
+        if isinstance(node, dict):
+            for value in node.values():
+                walk(value)
+            found.update(k for k in node if k.startswith('/'))
+        elif isinstance(node, list):
+            for value in node:
+                walk(value)
+        elif isinstance(node, str) and node.startswith('/'):
+            found.add(node.split('.')[0])
+    walk(json.loads((REPO / 'config' / 'foxglove' / 'phri_gripper.json').read_text()))
+    return found | {'/gripper/view/transforms'}      # the URDF layer's links are placed by these
+
+
 def watch(port: int, out: str):
-    """The client: subscribe to every advertised channel, count the messages until Ctrl-C;
-    `out` appears at the first message and holds the count at the end."""
+    """The client: subscribe to the channels of the shipped layout's topics, count the
+    messages until Ctrl-C; `out` appears at the first message and holds the count at the end."""
     from websockets.sync.client import connect
-    received, deadline = 0, time.monotonic() + 30
+    received, deadline, shown = 0, time.monotonic() + 30, layout_topics()
     try:
         while True:
             try:
@@ -215,7 +248,8 @@ def watch(port: int, out: str):
                             continue
                         message = json.loads(frame)
                         if message.get('op') == 'advertise':
-                            new = [c['id'] for c in message['channels'] if c['id'] not in subscribed]
+                            new = [c['id'] for c in message['channels']
+                                   if c['id'] not in subscribed and c['topic'] in shown]
                             subscribed.update(new)
                             ws.send(json.dumps({'op': 'subscribe',
                                                 'subscriptions': [{'id': c, 'channelId': c} for c in new]}))
@@ -232,7 +266,8 @@ class Chain:
 
     def __init__(self, deployment: str, port: str, traced: Path | None = None):
         import rclpy
-        deployment, self.view = deployment.removesuffix('+view'), deployment.endswith('+view')
+        deployment, _, view = deployment.partition('+')
+        self.view = bool(view)
         self.armed = deployment != 'bare'    # the bare floor has no services and no rules
         from geometry_msgs.msg import TwistStamped
         from rclpy.executors import SingleThreadedExecutor
@@ -241,7 +276,7 @@ class Chain:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
         self.procs = [subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL)
                       for cmd in node_commands(deployment, port, traced)]
-        self.viewer = Viewer(env, Path(port).parent) if self.view else None
+        self.viewer = Viewer(env, Path(port).parent, watch=view == 'view') if self.view else None
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('chain_bench', namespace='/gripper', context=self.context)
@@ -536,18 +571,21 @@ VIEW_HEADER = [HEADER[0] + ' gripper_view CPU, share of one core | messages the 
 
 def view_row(run: dict) -> str:
     share = 100 * run['view_cpu_s'] / run['wall_s']
-    return summary_row(run) + (f' {share:.0f} % | {run["watched"]} |' if run['deployment'].endswith('+view')
-                               else ' – | – |')
+    if '+' not in run['deployment']:
+        return summary_row(run) + ' – | – |'
+    watched = run['watched'] if run['deployment'].endswith('+view') else '–'
+    return summary_row(run) + f' {share:.0f} % | {watched} |'
 
 
 def view_comparison(args, rates: list[float], deployments: list[str]) -> int:
-    """Each run without and with the view, alternating, `--repeats` times: chain_view.md."""
+    """Each run without the view, with it idle and with a client watching, in turn, `--repeats`
+    times: chain_view.md."""
     started, load_before = time.monotonic(), os.getloadavg()
     runs, again = [], 0
     for _ in range(args.repeats):
         for d in deployments:
             for r in rates:
-                for variant in (d, f'{d}+view'):
+                for variant in (d, f'{d}+idle', f'{d}+view'):
                     for attempt in range(3):       # a run that could not arm in its warm-up is run again
                         try:
                             runs.append(one_run(variant, r, args.seconds))
@@ -558,16 +596,18 @@ def view_comparison(args, rates: list[float], deployments: list[str]) -> int:
                     else:
                         raise RuntimeError(f'{variant} {r:g} Hz could not arm three times')
                     print(view_row(runs[-1]), flush=True)
-    runs.sort(key=lambda run: (run['deployment'].removesuffix('+view'), run['rate'], run['deployment']))
+    runs.sort(key=lambda run: (run['deployment'].partition('+')[0], run['rate'], run['deployment']))
     command = (f'.venv/bin/python -m bench.chain --view --repeats {args.repeats} --warmup {args.warmup:g} '
                f'--seconds {args.seconds:g} '
                f'--rates {args.rates} --deployments {args.deployments}')
     text = [
         'The chain as in chain.md (gripper_driver (serial) -> force_estimator (analytical) -> '
-        'compliance_controller, taislab_v8 lines of interT1 on a pseudo-terminal), each run once without and '
-        'once with gripper_view beside it (its Foxglove server on, a Foxglove WebSocket client in the benchmark '
-        'process subscribed to every channel the view serves), alternating, so the load of the machine falls '
-        'on both alike. The chain\'s CPU columns are its node processes; the view\'s CPU is its own column. '
+        'compliance_controller, taislab_v8 lines of interT1 on a pseudo-terminal), each run without gripper_view, '
+        'with it beside the chain and nobody watching (its Foxglove server on, no client, no markers subscriber), '
+        'and with a Foxglove WebSocket client (a process of its own) subscribed to what the shipped layout shows '
+        '(markers, robot_description, the transforms, both wrenches, grip_cmd, twist_cmd, /diagnostics), '
+        'in turn, so the load of the machine falls on all three alike. The chain\'s CPU columns are its node '
+        'processes; the view\'s CPU is its own column. '
         f'{args.seconds:g} s per run after {args.warmup:g} warm-up seconds; {again} runs that could not tare and '
         'enable in their warm-up were run again.', '',
         *VIEW_HEADER, *map(view_row, runs), '']

@@ -9,6 +9,7 @@ gripper_view:
     foxglove_host: 127.0.0.1
     foxglove_port: 8765
     gripper: taislab_4f_compliant
+    limb_pose: true
     mu: 0.5
     prefix: ''
     publish_description: true

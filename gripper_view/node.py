@@ -141,7 +141,8 @@ class GripperViewNode(Node):
         self.namespace_prefix = self.get_namespace().rstrip('/') + '/'
         self.feeds: dict[str, Feed] = {}
         self.subscriptions_by_topic: dict[str, object] = {}
-        self.inputs_topics = {self.resolve_topic_name(t) for t in INPUTS}
+        self.inputs_topics = {self.resolve_topic_name(t) for t in INPUTS
+                              if p['limb_pose'] or t != names.LIMB_POSE}
         self.watching = False                    # anyone watching the markers or the transforms
         self.dropped: dict[str, int] = {}
         self.states: dict[str, tuple] = {}       # the controllers' states: (value, arrival)

@@ -76,4 +76,11 @@ gripper_view:
       publish robot_description (transient local) from the URDF; false where
       robot_state_publisher does
     read_only: true
+  limb_pose:
+    type: bool
+    default_value: true
+    description: >-
+      draw the forearm's estimated pose: while the view subscribes to limb_pose the estimator
+      fits it for every sample (docs/limb_pose.md), about half its time again (docs/view.md)
+    read_only: true
   diagnostics_period: {}

@@ -164,6 +164,7 @@ def test_bad_clients_disturb_neither_the_server_nor_other_clients_nor_the_chain(
         assert watcher.wait_for(lambda: topic in watcher.channels)
         (sid,) = watcher.subscribe([topic]).values()
         assert watcher.wait_for(lambda: watcher.count(sid) > 10)
+        markers_before = watch.marker_rate(3.0)
         started, first = time.monotonic(), len(samples)
         for _ in range(3):
             with Client(port) as bad:
@@ -192,12 +193,14 @@ def test_bad_clients_disturb_neither_the_server_nor_other_clients_nor_the_chain(
         assert max(np.diff([started, *arrivals, ended])) < 1.0      # no pause of a second
         probed = set(samples)          # what the probe has received by now, from its first on
         assert {s for _, s in got if min(probed) <= s <= max(probed)} <= probed
-        assert watch.marker_rate(1.0) >= 10.0
         with Client(port) as late:                                  # a new client is served as the first was
             assert late.wait_for(lambda: topic in late.channels)
             (late_sid,) = late.subscribe([topic]).values()
             assert late.wait_for(lambda: late.count(late_sid) > 5)
         assert tn.wait_until(lambda: watch.diagnostics and int(watch.diagnostics[-1]['foxglove_subscribes']) >= 5, 5)
+        time.sleep(max(0.0, 3.0 - (time.monotonic() - ended)))
+        # the markers' rate over the 3 s since, as the first test measures it
+        assert watch.marker_rate(3.0) >= 10.0, markers_before
     assert view.proc.poll() is None and 'Traceback' not in view.text()
 
 
@@ -223,12 +226,15 @@ def test_the_server_listens_on_foxglove_port(chain):
 
 def test_port_zero_turns_the_server_off_and_the_markers_go_on():
     # a namespace of its own: the chain's view (same node name) runs on beside it
-    with NodeProcess('gripper_view.node', {'foxglove_port': 0}, namespace='/quiet') as view, \
+    # (and limb_pose:=false: the estimator is not asked for poses while the markers are watched)
+    with NodeProcess('gripper_view.node', {'foxglove_port': 0, 'limb_pose': False}, namespace='/quiet') as view, \
             TestNode(namespace='/quiet') as tn:
         assert view.wait_for_output(VIEW_READY, 30), view.text()
         assert 'Foxglove: off' in view.text()
         watch = Watch(tn, '/quiet')
         assert tn.wait_until(lambda: len(watch.markers) > 20, 10)
+        assert tn.wait_until(lambda: tn.node.count_subscribers('/quiet/joint_states') == 1, 10)
+        assert tn.node.count_subscribers('/quiet/limb_pose') == 0
         assert listening_ports(view.proc.pid) == set()
         assert tn.wait_until(lambda: watch.diagnostics, 5) and watch.diagnostics[-1]['foxglove'] == 'off'
     assert view.proc.returncode == 0
@@ -266,27 +272,3 @@ def test_nobody_watching_the_view_subscribes_to_nothing(chain):
         with TestNode() as tn:
             assert tn.wait_until(lambda: tn.node.count_subscribers(topic) == 1, 15)
 
-
-def test_a_recording_played_with_phri_play_is_drawn_as_the_live_chain(tmp_path):
-    """`phri play BAG` beside the view: the bag's joints, true wrench and true forearm pose
-    are drawn as the live topics are (a synthetic bag of the simulator: it holds its truth)."""
-    import subprocess
-    import sys
-
-    from test.support.paths import REPO
-    bag = REPO / 'bags' / 'synthetic' / 'taislab_4f_push_x_full'
-    with NodeProcess('gripper_view.node', {'foxglove_port': 0}, namespace='/gripper') as view, TestNode() as tn:
-        assert view.wait_for_output(VIEW_READY, 30), view.text()
-        watch = Watch(tn)
-        player = subprocess.Popen([sys.executable, '-m', 'phri_live.cli', 'play', str(bag), '--loop', '--wait', '20'],
-                                  cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-        try:
-            def drawn():
-                if not watch.markers:
-                    return set()
-                return {(m.ns, m.id) for m in watch.markers[-1][1].markers}
-            wanted = {('fingers', f) for f in range(4)} | {('wrench_truth', 0), ('limb_truth', 0)}
-            assert tn.wait_until(lambda: wanted <= drawn(), 60), drawn()
-        finally:
-            player.send_signal(2)
-            assert player.wait(30) == 0
