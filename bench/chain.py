@@ -76,6 +76,7 @@ BUSY = [sys.executable, '-c', 'while True: pass']      # one core held
 LABELS = {'three': 'three processes', 'one': 'one process (gripper_pipeline)',
           'three+view': 'three processes + gripper_view, a Foxglove client with the layout watching',
           'three+idle': 'three processes + gripper_view, nobody watching',
+          'three+lean': 'three processes + gripper_view limb_pose:=false, a Foxglove client with the layout watching',
           'one+idle': 'one process + gripper_view, nobody watching',
           'one+view': 'one process + gripper_view, a Foxglove client watching',
           'baseline': 'three processes, SingleThreadedExecutor spin_once (before)',
@@ -165,14 +166,15 @@ class Viewer:
     """gripper_view beside the chain, and a Foxglove WebSocket client (a process of its own, as
     a viewer would be) subscribed to what the shipped layout shows, reading every message."""
 
-    def __init__(self, env: dict, tmp: Path, watch: bool = True):
+    def __init__(self, env: dict, tmp: Path, watch: bool = True, limb_pose: bool = True):
         import socket
         with socket.socket() as s:
             s.bind(('127.0.0.1', 0))
             port = self.port = s.getsockname()[1]
         self.count_file = tmp / 'watched'
         self.proc = subprocess.Popen([sys.executable, '-m', 'gripper_view.node', '--ros-args', '-r', '__ns:=/gripper',
-                                      '--log-level', 'warn', '-p', f'foxglove_port:={port}'],
+                                      '--log-level', 'warn', '-p', f'foxglove_port:={port}',
+                                      '-p', f'limb_pose:={str(limb_pose).lower()}'],
                                      cwd=REPO, env=env, stdout=subprocess.DEVNULL)
         # the client stands for the Foxglove app, on another computer as a rule: here it yields the CPU
         self.client = subprocess.Popen(['nice', '-n', '19', sys.executable, '-m', 'bench.chain', '--watch', str(port),
@@ -276,7 +278,8 @@ class Chain:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')]))
         self.procs = [subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL)
                       for cmd in node_commands(deployment, port, traced)]
-        self.viewer = Viewer(env, Path(port).parent, watch=view == 'view') if self.view else None
+        self.viewer = Viewer(env, Path(port).parent, watch=view != 'idle', limb_pose=view != 'lean') \
+            if self.view else None
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('chain_bench', namespace='/gripper', context=self.context)
@@ -573,7 +576,7 @@ def view_row(run: dict) -> str:
     share = 100 * run['view_cpu_s'] / run['wall_s']
     if '+' not in run['deployment']:
         return summary_row(run) + ' – | – |'
-    watched = run['watched'] if run['deployment'].endswith('+view') else '–'
+    watched = '–' if run['deployment'].endswith('+idle') else run['watched']
     return summary_row(run) + f' {share:.0f} % | {watched} |'
 
 
@@ -581,11 +584,11 @@ def view_comparison(args, rates: list[float], deployments: list[str]) -> int:
     """Each run without the view, with it idle and with a client watching, in turn, `--repeats`
     times: chain_view.md."""
     started, load_before = time.monotonic(), os.getloadavg()
-    runs, again = [], 0
+    runs, again, failed = [], 0, []
     for _ in range(args.repeats):
         for d in deployments:
             for r in rates:
-                for variant in (d, f'{d}+idle', f'{d}+view'):
+                for variant in (d, f'{d}+idle', f'{d}+view', f'{d}+lean'):
                     for attempt in range(3):       # a run that could not arm in its warm-up is run again
                         try:
                             runs.append(one_run(variant, r, args.seconds))
@@ -594,7 +597,8 @@ def view_comparison(args, rates: list[float], deployments: list[str]) -> int:
                             again += 1
                             print(f'{variant} {r:g} Hz: {exc}; again', flush=True)
                     else:
-                        raise RuntimeError(f'{variant} {r:g} Hz could not arm three times')
+                        failed.append(f'{LABELS[variant]}, {r:g} Hz')
+                        continue
                     print(view_row(runs[-1]), flush=True)
     runs.sort(key=lambda run: (run['deployment'].partition('+')[0], run['rate'], run['deployment']))
     command = (f'.venv/bin/python -m bench.chain --view --repeats {args.repeats} --warmup {args.warmup:g} '
@@ -605,11 +609,13 @@ def view_comparison(args, rates: list[float], deployments: list[str]) -> int:
         'compliance_controller, taislab_v8 lines of interT1 on a pseudo-terminal), each run without gripper_view, '
         'with it beside the chain and nobody watching (its Foxglove server on, no client, no markers subscriber), '
         'and with a Foxglove WebSocket client (a process of its own) subscribed to what the shipped layout shows '
-        '(markers, robot_description, the transforms, both wrenches, grip_cmd, twist_cmd, /diagnostics), '
-        'in turn, so the load of the machine falls on all three alike. The chain\'s CPU columns are its node '
+        '(markers, robot_description, the transforms, both wrenches, grip_cmd, twist_cmd, /diagnostics), and '
+        'the same with the view\'s limb_pose:=false (the estimator then fits no forearm pose), '
+        'in turn, so the load of the machine falls on all alike. The chain\'s CPU columns are its node '
         'processes; the view\'s CPU is its own column. '
         f'{args.seconds:g} s per run after {args.warmup:g} warm-up seconds; {again} runs that could not tare and '
-        'enable in their warm-up were run again.', '',
+        'enable in their warm-up were run again' + (f' (three times in vain, no row: {"; ".join(failed)})'
+                                                     if failed else '') + '.', '',
         *VIEW_HEADER, *map(view_row, runs), '']
     write_timed_results('chain_view', 'The chain with and without gripper_view watching it', command,
                         load_before, text, elapsed=time.monotonic() - started)
