@@ -32,6 +32,8 @@ SERIAL = {
     'test/tools/test_demo.py': 'the live demo closes the loop in real time',
     'test/driver/test_driver_frozen.py': 'a frozen sensor reported within its 0.5 s',
     'test/system/test_pipeline.py': 'one twist per sample through the pipeline, in real time',
+    'test/view/test_view_node.py': "the view's markers at 10 Hz or more, a watching client's stream without a pause",
+    'test/view/test_view_play.py': 'a bag played in real time, drawn within its time',
 }
 
 

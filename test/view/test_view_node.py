@@ -147,7 +147,7 @@ def test_a_client_offering_both_names_of_the_protocol_gets_the_sdks(chain):
 
 def test_bad_clients_disturb_neither_the_server_nor_other_clients_nor_the_chain(chain):
     """While clients subscribe to a channel that does not exist, send garbage and drop their
-    connection mid-stream: the estimator still answers every sample, a watching client's
+    connection mid-stream: the estimator answers without a stale gap, a watching client's
     stream goes on without a pause, the markers keep their rate and a new client is served."""
     view, port = chain
     topic = names.bag_topic(names.JOINT_STATES)
@@ -183,9 +183,12 @@ def test_bad_clients_disturb_neither_the_server_nor_other_clients_nor_the_chain(
             dropper.ws.socket.shutdown(socket.SHUT_RDWR)
             dropper.close()
         ended, last = time.monotonic(), len(samples)
-        # the chain: every sample published meanwhile was answered by the estimator
+        # the chain: the estimator answered the samples published meanwhile (the newest when
+        # behind, docs/chain.md) with no gap the controller would take for stale input
         during = samples[first:last]
-        assert len(during) > 10 and tn.wait_until(lambda: set(during) <= answered, 5)
+        assert len(during) > 10 and tn.wait_until(lambda: max(answered, default=0) >= during[-1], 5)
+        kept = sorted(s for s in answered if during[0] <= s <= during[-1])
+        assert max(np.diff([during[0], *kept, during[-1]])) <= names.MAX_INPUT_AGE * 1e9
         # the watching client: its stream went on, every sample it got one the driver sent
         got = [(arrival, stamp_of(payload)) for arrival, _, payload in watcher.received(sid)]
         arrivals = [a for a, _ in got if started <= a <= ended]
