@@ -56,7 +56,10 @@ def _node_commands(pipeline: bool) -> list[list[str]]:
     ros = ['--ros-args', '-r', f'__ns:={names.NAMESPACE}', '--log-level', 'warn']
     driver = ['-p', 'backend:=sim', '-p', 'sim_profile:=topic', '-p', f'sim_seed:={SEED}', '-p', f'gripper:={GRIPPER}']
     estimator = ['-p', 'method:=hybrid', '-p', f'model_path:={model}', '-p', f'gripper:={GRIPPER}']
-    arm = [sys.executable, '-m', 'arm_sim.node', *ros, '-p', f'person_task:={TASK}', '-p', f'gripper:={GRIPPER}']
+    # arm_sim at the Servo's 100 Hz throughout (arm_pose included: its default is 200 Hz), a
+    # lighter load beside the chain on a small machine
+    arm = [sys.executable, '-m', 'arm_sim.node', *ros, '-p', f'person_task:={TASK}', '-p', f'gripper:={GRIPPER}',
+           '-p', 'publish_period:=0.01']
     if pipeline:
         return [[sys.executable, '-m', 'phri_live.pipeline', *ros, *driver, *estimator], arm]
     return [[sys.executable, '-m', 'gripper_driver.node', *ros, *driver],
