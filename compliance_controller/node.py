@@ -85,7 +85,9 @@ class ComplianceControllerNode(Node):
         self.twist_wire = VectorsWriter(self.frame_id, 6)
         self.publisher = self.create_publisher(TwistStamped, names.TWIST_CMD, contract_qos())
         # Behind, the controller follows the newest wrench and skips (counts) the older ones.
-        self.newest = subscribe_newest(self, WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench, raw=True)
+        # Every skipped wrench is still judged: a NaN, a limit or a bad stamp in a backlog stops.
+        self.newest = subscribe_newest(self, WrenchStamped, names.INTERACTION_WRENCH, self.on_wrench,
+                                       screen=self.on_skipped_wrench, raw=True)
         self.subscription = self.newest.subscription
         # Hand guiding: the enabling device, the protective stop, Servo's status, the arm's pose
         device = self.create_subscription(Bool, names.ENABLING_DEVICE, self.on_device, contract_qos())
@@ -156,7 +158,8 @@ class ComplianceControllerNode(Node):
         self.get_logger().info(f'parameters changed: {changes}')
 
     # Events -------------------------------------------------------------------------------
-    def on_wrench(self, data: bytes, info=None):
+    def on_wrench(self, data: bytes, info=None, follow: bool = True):
+        """Judge a wrench and, when `follow`, step the law on it (a skipped one is only judged)."""
         self.received += 1
         try:
             msg = decode_vectors(data, 6, 'WrenchStamped')
@@ -167,8 +170,11 @@ class ComplianceControllerNode(Node):
             stamp_ns, frame_id, values = 0, self.supervisor.wrench_frame, (math.nan,) * 6
         ros_ns, mono = self.clocks()
         command = self.supervisor.on_wrench(
-            values[:3], values[3:], frame_id, stamp_ns, publisher_id(info), ros_ns, mono)
+            values[:3], values[3:], frame_id, stamp_ns, publisher_id(info), ros_ns, mono, follow=follow)
         self.emit(command, ros_ns)
+
+    def on_skipped_wrench(self, data: bytes):
+        self.on_wrench(data, follow=False)
 
     def on_device(self, msg, info=None):
         self.emit(self.supervisor.on_enabling_device(msg.data, publisher_id(info), time.monotonic()),

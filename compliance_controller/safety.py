@@ -358,7 +358,9 @@ class Supervisor:
 
     # Wrenches ---------------------------------------------------------------------------
     def on_wrench(self, force, torque, frame_id: str, stamp_ns: int, publisher,
-                  ros_ns: int, mono: float) -> Command | None:
+                  ros_ns: int, mono: float, follow: bool = True) -> Command | None:
+        """Judge a wrench; an accepted one steps the law unless `follow` is false (a wrench the
+        node skipped behind a newer one: judged, counted and a stop if bad, never followed)."""
         force, torque = np.asarray(force, dtype=float), np.asarray(torque, dtype=float)
         jump = self._clock_jump(int(ros_ns), mono)   # before anything is judged by the clock
         stop = None
@@ -384,6 +386,8 @@ class Supervisor:
         silence = None if self.last_receipt is None else mono - self.last_receipt
         self.last_stamp, self.last_receipt = int(stamp_ns), mono
         self.latest = np.concatenate([force, torque])
+        if not follow:
+            return stop
         if self.state in (STOPPING, PAUSED) and self._may_resume(mono):
             self._resume(mono, silence)      # fresh input again, or held while the input was away
         if self.state != RUNNING:

@@ -38,13 +38,15 @@ def sample_queue_qos() -> QoSProfile:
 class NewestSample:
     """The callback of a subscription on the control path: called while more samples wait
     in its queue (the node fell behind), it takes them all and works on the newest only;
-    the others are counted in `skipped`. Recording keeps every sample: it subscribes on its
-    own. (rclpy's events executor hands a callback one message and no MessageInfo, so the
-    queue is what there is to count by: a stall longer than SAMPLE_QUEUE_DEPTH samples also
+    the others are counted in `skipped`, and each is handed to `screen` first, if given (the
+    controller judges every wrench it skips: a bad one hidden in a backlog still stops the
+    arm). Recording keeps every sample: it subscribes on its own. (rclpy's events executor
+    hands a callback one message and no MessageInfo, so the queue is what there is to count by: a stall longer than SAMPLE_QUEUE_DEPTH samples also
     loses, uncounted here, what the queue could not hold.)"""
 
-    def __init__(self, callback):
+    def __init__(self, callback, screen=None):
         self.callback = callback
+        self.screen = screen
         self.subscription = None     # None: samples are handed over directly (gripper_pipeline)
         self.skipped = 0
 
@@ -53,15 +55,17 @@ class NewestSample:
         if subscription is not None:
             with subscription.handle:
                 while (taken := subscription.handle.take_message(subscription.msg_type, subscription.raw)):
+                    if self.screen is not None:
+                        self.screen(msg)
                     msg = taken[0]
                     self.skipped += 1
         self.callback(msg)
 
 
-def subscribe_newest(node, msg_type, topic: str, callback, **kwargs) -> NewestSample:
+def subscribe_newest(node, msg_type, topic: str, callback, screen=None, **kwargs) -> NewestSample:
     """A subscription to a per-sample topic whose callback gets the newest sample waiting
-    (`NewestSample`); kwargs as for create_subscription."""
-    newest = NewestSample(callback)
+    (`NewestSample`, `screen` for each one skipped); kwargs as for create_subscription."""
+    newest = NewestSample(callback, screen)
     newest.subscription = node.create_subscription(msg_type, topic, newest, sample_queue_qos(), **kwargs)
     return newest
 

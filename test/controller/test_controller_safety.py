@@ -779,3 +779,19 @@ def test_enable_during_the_pause_is_refused_for_the_stale_input():
     silence(b, LIMITS.max_input_age + 0.2)
     ok, message, _ = b.sv.set_enabled(True, b.mono)     # fresh input would have resumed it
     assert not ok and 'follows again on fresh input' in message and b.sv.state == PAUSED
+
+
+def test_a_skipped_wrench_is_judged_but_never_followed():
+    # The node, behind, hands the supervisor every wrench it skips with follow=False.
+    b = Bench()
+    b.running(10.0)
+    velocity = b.sv.law.velocity.copy()
+    b.advance(DT)
+    assert b.sv.on_wrench((30.0, 0.0, 0.0), (0.0, 0.0, 0.0), FRAME, b.ros_ns, b'estimator', b.ros_ns, b.mono,
+                          follow=False) is None
+    assert np.array_equal(b.sv.law.velocity, velocity) and b.sv.state == RUNNING   # not followed
+    b.advance(DT)
+    stop = b.sv.on_wrench((math.nan, 0.0, 0.0), (0.0, 0.0, 0.0), FRAME, b.ros_ns, b'estimator', b.ros_ns,
+                          b.mono, follow=False)
+    assert stop is not None and not np.any(stop.twist) and stop.reason == NON_FINITE   # zero at once
+    assert b.sv.state == LATCHED and b.sv.rejected[NON_FINITE] == 1
