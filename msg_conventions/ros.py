@@ -41,8 +41,9 @@ class NewestSample:
     the others are counted in `skipped`, and each is handed to `screen` first, if given (the
     controller judges every wrench it skips: a bad one hidden in a backlog still stops the
     arm). Recording keeps every sample: it subscribes on its own. (rclpy's events executor
-    hands a callback one message and no MessageInfo, so the queue is what there is to count by: a stall longer than SAMPLE_QUEUE_DEPTH samples also
-    loses, uncounted here, what the queue could not hold.)"""
+    hands a callback one message and no MessageInfo, so the queue is what there is to count
+    by: a stall longer than SAMPLE_QUEUE_DEPTH samples also loses, uncounted here, what the
+    queue could not hold.)"""
 
     def __init__(self, callback, screen=None):
         self.callback = callback
