@@ -315,6 +315,8 @@ def _play(bag: OpenedBag, selected: set, args) -> int:
         print(f'{bag.path}: played {sent} messages on {len(selected)} topics in '
               f'{time.monotonic() - started:.1f} s (rate {args.rate:g})', flush=True)
     except BagError as exc:
+        for publisher in publishers.values():      # what was played reaches its subscribers
+            _acknowledged(publisher, args.wait)
         raise BagError(f'{exc} (after {sent} messages played)') from exc
     finally:
         node.destroy_node()
