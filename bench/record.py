@@ -189,27 +189,44 @@ def late_driver_run(seconds: float, bag: Path, counter: Counter) -> dict:
 
 
 def play_start(messages: int, tmp: Path, counter: Counter) -> dict:
-    """A bag of `messages` JointStates on the three topics, 12 s long, played by `phri play`:
-    the seconds from its start to the first message here, and to its end."""
+    """A bag of `messages` JointStates on one topic of its own, 12 s long, played by `phri
+    play`: the seconds from the command's start to the first message here, and to its end."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosbags.rosbag2 import StoragePlugin, Writer
+    from sensor_msgs.msg import JointState
 
     from phri_tools.bagio import TYPESTORE
     from phri_tools.synth import _joint_state
+    topic = f'/gripper/play_start_{messages}'
     bag = tmp / f'play_start_{messages}'
     span_ns = 12 * 10**9
     raw = _joint_state(10**18, 'gripper_link', JOINTS, [0.1] * len(JOINTS))
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        conns = [writer.add_connection(f'/gripper/{t}', 'sensor_msgs/msg/JointState', typestore=TYPESTORE)
-                 for t in TOPICS]
+        conn = writer.add_connection(topic, 'sensor_msgs/msg/JointState', typestore=TYPESTORE)
         for i in range(messages):
-            writer.write(conns[i % len(conns)], 10**18 + i * span_ns // messages, raw)
-    counter.reset()
+            writer.write(conn, 10**18 + i * span_ns // messages, raw)
+    from phri_live.play import open_bag
+    t = time.perf_counter()
+    opened = open_bag(bag)
+    next(iter(opened.messages({topic})))
+    to_first = time.perf_counter() - t             # what the player reads before its first message
+    t = time.perf_counter()
+    whole = sum(1 for _ in open_bag(bag).messages({topic}))
+    to_all = time.perf_counter() - t               # what it read before, the whole bag
+    assert whole == messages
+    arrivals = []
+    sub = counter.node.create_subscription(JointState, topic, lambda m: arrivals.append(time.monotonic()),
+                                           QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
     start = time.monotonic()
     subprocess.run(phri('play', str(bag)), cwd=REPO, check=True, capture_output=True)
     ended = time.monotonic() - start
-    arrivals = sorted(t for a in counter.arrivals.values() for t in a)
+    counter.node.destroy_subscription(sub)
     return {'span': span_ns * 1e-9 * (messages - 1) / messages, 'first': arrivals[0] - start,
-            'ended': ended, 'received': len(arrivals)}
+            'ended': ended, 'received': len(arrivals), 'to_first': to_first, 'to_all': to_all}
+
+
+def _load() -> str:
+    return ' '.join(f'{x:.1f}' for x in os.getloadavg())
 
 
 def main(argv=None):
@@ -223,6 +240,7 @@ def main(argv=None):
         return publish(args.rate, args.seconds, subscribers=2)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(201, 230)))
+    load_before = _load()
     counter = Counter()
     try:
         with tempfile.TemporaryDirectory() as tmp:
@@ -255,10 +273,14 @@ def main(argv=None):
               f'the driver run 10 s: of the {late["published"]} joint_states it had published at its last '
               f'report, {late["in_bag"]} are in the bag ({100 * late["in_bag"] / late["published"]:.1f} %); '
               f'a subscriber of this process, started before both, had {late["seen"]}.',
-              '', f'`phri play` of a bag of {args.play_messages} messages (three JointState topics, '
+              '', f'`phri play` of a bag of {args.play_messages} messages (one JointState topic, '
               f'{start["span"]:.1f} s): the first message here {start["first"]:.2f} s after the command started, '
               f'the command done after {start["ended"]:.1f} s, {start["received"]} messages received; '
-              f'a bag of 100 messages: the first {small["first"]:.2f} s after the command started.']
+              f'a bag of 100 messages: the first {small["first"]:.2f} s after the command started. '
+              f'What the player reads before its first message: the bag opened and its first message, '
+              f'{start["to_first"] * 1e3:.0f} ms (the 100-message bag: {small["to_first"] * 1e3:.0f} ms); '
+              f'reading the whole bag once first, as it did until 2026-12-22, took {start["to_all"]:.2f} s '
+              f'({small["to_all"] * 1e3:.0f} ms). Load average before and after: {load_before} / {_load()}.']
     write_results('record', 'phri record / phri play at 500 Hz', lines)
     return 0
 

@@ -2,8 +2,8 @@
 
 Records serialized messages as they arrive (rclpy raw subscriptions: nothing is
 deserialized), logged at their receive time by the node's clock, into MCAP / CDR with each
-connection's offered QoS, as `ros2 bag record` would. A topic of the contract (named, or
-under the namespace by default) is subscribed at once, by the type the contract fixes, so a
+connection's offered QoS, as `ros2 bag record` would. A named topic of the contract is
+subscribed at once, by the type the contract fixes, so a
 driver started after the recorder loses nothing to the recorder's discovery; its bag
 connection is made at its first message, with the QoS its publishers offer. Other topics are
 looked up by type as they appear on the graph, so one started before the nodes records them all.
@@ -246,7 +246,11 @@ class Recorder:
         return topic.startswith(self.prefix) or topic == names.DIAGNOSTICS
 
     def contract_topics(self) -> dict[str, str]:
-        """The chosen topics whose type the contract fixes: topic -> type."""
+        """The named topics whose type the contract fixes: topic -> type. (Not by default: a
+        subscription to each of the contract's topics would make every spin of the executor
+        dearer, and at 1500 messages a second the recorder falls behind.)"""
+        if not self.wanted:
+            return {}
         fixed = {names.DIAGNOSTICS: names.TOPIC_TYPES[names.DIAGNOSTICS]}
         fixed.update({self.prefix + t: kind for t, kind in names.TOPIC_TYPES.items() if not t.startswith('/')})
         return {topic: kind for topic, kind in fixed.items() if self.chosen(topic)}

@@ -97,8 +97,8 @@ def test_record_loses_nothing_another_subscriber_sees_and_closes_on_ctrl_c(tmp_p
                                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     recorder = Phri('record', out)
     try:
-        for topic in (names.JOINT_STATES, names.ACTUATOR_CURRENT):       # matched on both sides
-            assert recorder.wait_for(f'{names.bag_topic(topic)}: a publisher matched'), recorder.text()
+        assert recorder.wait_for(f'recording {names.bag_topic(names.JOINT_STATES)} '), recorder.text()
+        assert recorder.wait_for(f'recording {names.bag_topic(names.ACTUATOR_CURRENT)} '), recorder.text()
         assert probe.wait_until(lambda: js.get_subscription_count() >= 2 and current.get_subscription_count() >= 1)
         # While it records, the target does not exist: only the partial recording beside it.
         assert not out.exists() and partial_path(out).is_dir()
