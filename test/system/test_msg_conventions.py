@@ -89,5 +89,10 @@ def test_values_at_matching_stamps_nan_elsewhere():
 def test_every_topic_type_is_the_interface_documents():
     rows = re.findall(r'^\| `([a-z_/]+)` \| (\w+)/(\w+) \|', (REPO / 'docs' / 'interface.md').read_text(), re.M)
     documented = {topic: f'{package}/msg/{kind}' for topic, package, kind in rows}
-    assert documented == {t: kind for t, kind in names.TOPIC_TYPES.items() if t != names.DIAGNOSTICS}
+    typed = {t: kind for t, kind in names.TOPIC_TYPES.items() if t != names.DIAGNOSTICS}
+    assert typed.items() <= documented.items(), set(typed.items()) - set(documented.items())
+    # every documented topic this module names has its type (a node's own, as gripper_view's
+    # markers, is that node's to name)
+    spelled = {v for k, v in vars(names).items() if k.isupper() and isinstance(v, str)}
+    assert set(documented) & spelled == set(typed), set(documented) & spelled ^ set(typed)
     assert names.TOPIC_TYPES[names.DIAGNOSTICS] == 'diagnostic_msgs/msg/DiagnosticArray'
