@@ -328,9 +328,9 @@ def _report(args, operator, codes, begun, ended, released) -> int:
     path = float(np.linalg.norm(np.diff(poses[:, 1:4], axis=0), axis=1).sum())
     furthest = float(np.linalg.norm(poses[:, 1:4] - origin[1:4], axis=1).max())
     turn = float(np.abs(arm[:, 1]).max())
-    peak_x, peak_yaw = arm[np.argmax(np.abs(arm[:, 0])), 0], arm[np.argmax(np.abs(arm[:, 1])), 1]
-    print(f'arm (gripper_link in panda_link0): at most {100 * peak_x:+.1f} cm along X and {peak_yaw:+.2f} rad '
-          f'about Z from the start, {100 * furthest:.1f} cm away; at the end {100 * arm[-1, 0]:+.1f} cm and '
+    print(f'arm (gripper_link in panda_link0): along X from {100 * arm[:, 0].min():+.1f} to '
+          f'{100 * arm[:, 0].max():+.1f} cm and about Z from {arm[:, 1].min():+.2f} to {arm[:, 1].max():+.2f} rad '
+          f'from the start, {100 * furthest:.1f} cm away; at the end {100 * arm[-1, 0]:+.1f} cm and '
           f'{arm[-1, 1]:+.2f} rad; the person\'s target went to '
           f'{100 * target[:, 0].max():+.1f} cm / {target[:, 1].max():.2f} rad and back to '
           f'{100 * target[target_t < let_go][-1, 0]:+.1f} cm / {target[target_t < let_go][-1, 1]:.2f} rad')
