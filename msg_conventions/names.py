@@ -85,8 +85,6 @@ def contact_force_names(n_fingers: int) -> tuple[str, ...]:
 # The arm (arm_sim, or a real arm's state broadcaster and MoveIt Servo, remapped).
 ARM_BASE_FRAME = 'panda_link0'
 ARM_JOINT_STATES = 'arm/joint_states'
-ARM_POSE = 'arm_pose'                  # PoseStamped: gripper_link in the arm's base frame
-SERVO_STATUS = 'servo_status'          # std_msgs/Int8: MoveIt Servo's StatusCode
 # The simulated person (arm_sim): their wrench on the grasp, which the grasp simulator takes
 # (gripper_driver, backend sim, sim_profile topic), and where they pull it to.
 PERSON_WRENCH = 'person/wrench'        # WrenchStamped in gripper_link
