@@ -56,6 +56,7 @@ class Probe:
         self.enable_client = node.create_client(SetBool, f'{NODE}/enable')
         self.param_client = node.create_client(SetParameters, f'{NODE}/set_parameters')
         self.device = EnablingDevice(node)
+        self.skipped_before = 0
         assert test_node.wait_matched(self.publisher, self.twist_subscription, self.device.publisher)
 
     def _on_twist(self, msg):
@@ -78,6 +79,7 @@ class Probe:
 
     def stream(self, n: int, ahead: float = 0.0, **components) -> list[int]:
         """N wrenches at 100 Hz, stamped now (by a clock `ahead` s ahead) -> their stamps [ns]."""
+        self.skipped_before = self.reported_skipped()
         stamps = []
         for _ in range(n):
             stamp = time.time_ns() + int(ahead * 1e9)
@@ -95,17 +97,23 @@ class Probe:
             return [m for _, m in self.twists[start:]]
 
     def replies(self, stamps, timeout=10.0) -> list[TwistStamped]:
-        """The twists carrying these stamps, in order; every one must arrive."""
+        """The twists carrying these stamps, in order. Every one must arrive, but for wrenches
+        the controller skipped for a newer one (behind, it follows the newest: docs/chain.md),
+        which its /diagnostics must count; the last of them, the newest, always gives one."""
         wanted = set(stamps)
 
         def received():
             with self.lock:
                 return {stamp_to_ns(m.header.stamp): m for _, m in self.twists
                         if stamp_to_ns(m.header.stamp) in wanted}
-        assert self.tn.wait_until(lambda: len(received()) == len(wanted), timeout), \
-            f'{len(received())} of {len(wanted)} twists arrived'
+        if not self.tn.wait_until(lambda: len(received()) == len(wanted), timeout):
+            by_stamp = received()
+            assert stamps[-1] in by_stamp, f'{len(by_stamp)} of {len(wanted)} twists arrived, not the last'
+            missing = len(wanted) - len(by_stamp)
+            self.report(lambda v: int(v['wrenches_skipped_behind']) - self.skipped_before >= missing,
+                        timeout=5.0)   # each one missing was skipped, and counted
         by_stamp = received()
-        return [by_stamp[s] for s in stamps]
+        return [by_stamp[s] for s in stamps if s in by_stamp]
 
     def arm(self):
         """Hold the enabling device, stream rest until ~/enable true is accepted (it needs a
@@ -126,6 +134,13 @@ class Probe:
         sent = self.since(start)
         first_zero = next(i for i, m in enumerate(sent) if not np.any(twist_vector(m)))
         return sent[:first_zero + 1]
+
+    def reported_skipped(self) -> int:
+        """The wrenches the controller last reported it skipped (0 before its first report)."""
+        try:
+            return int(self.latest_report()['wrenches_skipped_behind'])
+        except AssertionError:
+            return 0
 
     def latest_report(self) -> dict:
         """The last compliance report received so far."""
