@@ -250,28 +250,10 @@ def run_controller_faults():
         for name, inject in faults.items():
             results = []
             for _ in range(REPEATS):
-                bench.arm()
-                bench.sent = set()
-                for _ in range(50):
-                    ns = time.time_ns()
-                    bench.sent.add(ns)
-                    bench.last_ns = ns
-                    bench.wrench(ns, fx=PUSH)
-                    time.sleep(PERIOD)
-                mark = len(bench.twists)
-                bench.injected_ns = time.time_ns()
-                injected = time.monotonic()
-                inject()
                 # the estimator goes on with good wrenches: none may be followed (after stale
                 # input they would be, within resume_window: bench.chain measures that)
                 keep = name not in ('input stops (estimator dead)', 'stamp 1 s old')
-                if keep:
-                    for _ in range(30):
-                        ns = time.time_ns()
-                        bench.sent.add(ns)
-                        bench.wrench(ns, fx=PUSH)
-                        time.sleep(PERIOD)
-                results.append(reaction(bench, mark, injected) + (bench.status.get('stop_reason', '?'),))
+                results.append(push_and_inject(bench, inject, PUSH, keep))
                 bench.remove_intruder()
                 bench.enable(False)
                 time.sleep(0.3)
