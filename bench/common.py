@@ -66,3 +66,25 @@ def write_timed_results(name: str, title: str, command: str, load_before, lines:
     path.write_text(text + '\n')
     print(text)
     return path
+
+
+def enable_controller(publisher, client, period: float):
+    """Stream zero wrenches on `publisher` and call ~/enable (`client`) after each, until the
+    controller, which arms only on a quiet stream, accepts (200 tries): the last response."""
+    from std_srvs.srv import SetBool
+
+    from msg_conventions import names
+    from msg_conventions.ros import ns_to_stamp, wrench_msg
+    if not client.wait_for_service(timeout_sec=30.0):
+        raise RuntimeError('compliance_controller did not come up')
+    while publisher.get_subscription_count() == 0:
+        time.sleep(0.01)
+    for _ in range(200):
+        publisher.publish(wrench_msg(ns_to_stamp(time.time_ns()), names.DEFAULT_FRAME, 0.0, 0.0, 0.0))
+        time.sleep(period)
+        future = client.call_async(SetBool.Request(data=True))
+        while not future.done():
+            time.sleep(0.001)
+        if future.result().success:
+            break
+    return future.result()

@@ -22,7 +22,7 @@ import numpy as np
 from compliance_controller.law import ComplianceLaw
 from compliance_controller.safety import ENABLE_MIN_ACCEPTED, SafetyLimits, Supervisor
 
-from .common import REPO, write_results
+from .common import REPO, enable_controller, write_results
 
 SAMPLES = 3000     # 30 s at 100 Hz
 PERIOD = 0.01
@@ -99,18 +99,7 @@ def over_topics():
     node.create_subscription(TwistStamped, names.TWIST_CMD, on_twist, contract_qos())
     try:
         client = node.create_client(SetBool, 'compliance_controller/enable')
-        if not client.wait_for_service(timeout_sec=30.0):
-            raise RuntimeError('compliance_controller did not come up')
-        while publisher.get_subscription_count() == 0:
-            time.sleep(0.01)
-        for _ in range(200):       # arms once it accepts a quiet stream
-            publisher.publish(wrench_msg(ns_to_stamp(time.time_ns()), names.DEFAULT_FRAME, 0.0, 0.0, 0.0))
-            time.sleep(PERIOD)
-            future = client.call_async(SetBool.Request(data=True))
-            while not future.done():
-                time.sleep(0.001)
-            if future.result().success:
-                break
+        enable_controller(publisher, client, PERIOD)
 
         # 2. per-wrench latency across processes, 100 Hz stream of varied wrenches.
         next_tick = time.perf_counter()

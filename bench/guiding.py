@@ -44,7 +44,7 @@ from phri_tools.arm_motion import arm_motion
 from phri_tools.bagio import header_stamp_ns, read_topics
 from test.support.closed_loop import EPOCH_NS, ArmPersonLoop, PersonAxis, run_supervised
 
-from .common import REPO, write_timed_results
+from .common import REPO, enable_controller, write_timed_results
 
 BASELINE = '/gripper/baseline/interaction_wrench'
 RECORDINGS = (('complY1', 0, 0, 'force_x', 3.0, 'm/s', 'N'), ('complT1', 2, 5, 'torque_z', 0.2, 'rad/s', 'N m'))
@@ -117,20 +117,9 @@ def replay_live(wrenches: np.ndarray, log_path, constant: bool) -> tuple[np.ndar
     node.create_subscription(TwistStamped, names.TWIST_CMD, on_twist, contract_qos())
     try:
         client = node.create_client(SetBool, 'compliance_controller/enable')
-        if not client.wait_for_service(timeout_sec=30.0):
-            raise RuntimeError('compliance_controller did not come up')
-        while publisher.get_subscription_count() == 0:
-            time.sleep(0.01)
-        for _ in range(200):       # arms once it accepts a quiet stream
-            publisher.publish(wrench_msg(ns_to_stamp(time.time_ns()), names.DEFAULT_FRAME, 0.0, 0.0, 0.0))
-            time.sleep(PERIOD)
-            future = client.call_async(SetBool.Request(data=True))
-            while not future.done():
-                time.sleep(0.001)
-            if future.result().success:
-                break
-        else:
-            raise RuntimeError(f'the controller would not enable: {future.result().message}')
+        response = enable_controller(publisher, client, PERIOD)
+        if not response.success:
+            raise RuntimeError(f'the controller would not enable: {response.message}')
         next_tick = time.perf_counter()
         for i, (fx, fz, tz) in enumerate(wrenches):
             stamp = time.time_ns()
